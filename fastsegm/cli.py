@@ -14,6 +14,11 @@ import sys
 
 #: Modules that register subcommands, in the order of the data flow.
 COMMAND_MODULES: tuple[str, ...] = (
+    "fastsegm.data.commands",
+    "fastsegm.data.synth.commands",
+    "fastsegm.features.commands",
+    "fastsegm.evaluation.commands",
+    "fastsegm.reporting.commands",
 )
 
 

@@ -1,0 +1,33 @@
+# The synthetic HO-3D-like TARGET-TASK, written by `fastsegm synth` in the HO-3D v2 layout:
+# <root>/train/<SEQ>/{rgb,seg,meta}, seg/ at half the rgb size (JPEG, object blue, hand red).
+# One hand-held object per sequence; sequence = prefix + number, as in the real set.
+name: synth_ho3d
+format: ho3d
+description: synthetic HO-3D-like hand-held sequences, 5 classes; train every 2nd frame, test/val every 5th
+classes:                 # objLabel of meta/*.pkl -> class name (a subset of synth_ycbv's)
+  1: 101_checkered_disc
+  2: 102_striped_box
+  3: 103_orange_triangle
+  4: 105_halved_star
+  5: 107_gridded_capsule
+ho3d:
+  train_dir: train
+  mask_threshold: 100    # object pixels: blue channel >= 100 after resizing seg to the rgb size
+  prefix_classes:        # alphabetic prefix of the sequence name, matched exactly (SB is not SBo)
+    CD: 101_checkered_disc
+    GC: 107_gridded_capsule
+    HS: 105_halved_star
+    OT: 103_orange_triangle
+    SB: 102_striped_box
+    SBo: 102_striped_box
+splits:
+  train:                 # global stride 2: tiny 400 frames -> 200 (CD10 starts with 4 empty frames)
+    sequences: [CD10, CD11, GC10, GC11, HS10, HS11, OT10, OT11, SB10, SBo11]
+    stride: 2
+    drop_empty: true
+  test:                  # tiny 400 frames -> 80
+    sequences: [CD14, GC14, HS14, OT14, SB14]
+    stride: 5
+  val:                   # tiny 200 frames -> 40; also training sequences, as in the real split
+    sequences: [CD11, GC11, HS11, OT11, SBo11]
+    stride: 5

@@ -1,0 +1,97 @@
+"""Hyper-parameters of the three on-line modules: defaults (SPEC.md s2-s4) and validation.
+
+A heads config is a dict with one section per module plus shared keys::
+
+    {"rpn": {"sigma": 50, "lambda": 1e-3}, "detection": {...}, "segmentation": {...},
+     "normalization": {"target_norm": 20.0, "centred": False}, "seed": 0}
+
+Missing keys take the defaults below; an unknown key is an error (a typo would otherwise silently
+fall back to a default). `resolve_config` returns the full dict, which is stored in the model file.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any, Mapping
+
+MODULE_NAMES = ("rpn", "detection", "segmentation")
+
+_CLASSIFIER_DEFAULTS: dict[str, Any] = {
+    "classifier": "falkon",        # registry name (fastsegm.heads.registry)
+    "sigma": 15.0,                 # Gaussian kernel width on the normalised features
+    "lambda": 1e-5,                # classifier penalty, meaning as in the falkon library
+    "M": 1000,                     # Nystrom centres
+    "maxiter": 20,                 # conjugate-gradient iterations
+    "center_selection": "balanced",  # up to M/2 centres from the positives (SPEC.md s3)
+    "classifier_options": {},      # extra keyword settings a registered head may read
+}
+
+DEFAULT_CONFIG: dict[str, Any] = {
+    "rpn": {**_CLASSIFIER_DEFAULTS, "sigma": 50.0, "lambda": 1e-3,
+            "reg_lambda": 0.01,     # RLS on normalised F_r (SPEC.md s4)
+            "easy_threshold": -0.9, "hard_threshold": -0.7},
+    "detection": {**_CLASSIFIER_DEFAULTS, "sigma": 15.0, "lambda": 1e-5,
+                  "reg_lambda": 1000.0,  # RLS on raw F_d (authors' code)
+                  "easy_threshold": -0.9, "hard_threshold": -0.7},
+    # Segmentation: one fit on all sampled pixels, no Minibootstrap, no regressors.
+    "segmentation": {**_CLASSIFIER_DEFAULTS, "sigma": 10.0, "lambda": 1e-6, "M": 500},
+    "normalization": {"target_norm": 20.0, "centred": False},
+    "seed": 0,
+}
+
+_POSITIVE_KEYS = ("sigma", "M", "maxiter", "target_norm")
+_NON_NEGATIVE_KEYS = ("lambda", "reg_lambda")
+
+
+def _merge_section(where: str, defaults: Mapping[str, Any], given: Any) -> dict[str, Any]:
+    if given is None:
+        return copy.deepcopy(dict(defaults))
+    if not isinstance(given, Mapping):
+        raise ValueError(f"heads config: {where!r} must be a mapping, got {type(given).__name__}")
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ValueError(f"heads config: unknown key(s) {unknown} in {where!r}; "
+                         f"expected some of {sorted(defaults)}")
+    merged = copy.deepcopy(dict(defaults))
+    merged.update(copy.deepcopy(dict(given)))
+    for key in _POSITIVE_KEYS:
+        if key in merged and not (isinstance(merged[key], (int, float)) and merged[key] > 0):
+            raise ValueError(f"heads config: {where}.{key} must be a positive number, got {merged[key]!r}")
+    for key in _NON_NEGATIVE_KEYS:
+        if key in merged and not (isinstance(merged[key], (int, float)) and merged[key] >= 0):
+            raise ValueError(f"heads config: {where}.{key} must be a number >= 0, got {merged[key]!r}")
+    if "M" in merged and int(merged["M"]) != merged["M"]:
+        raise ValueError(f"heads config: {where}.M must be an integer, got {merged['M']!r}")
+    if "classifier_options" in merged and not isinstance(merged["classifier_options"], Mapping):
+        raise ValueError(f"heads config: {where}.classifier_options must be a mapping")
+    return merged
+
+
+def resolve_config(config: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Merge `config` over `DEFAULT_CONFIG` and validate it.
+
+    Takes: a (possibly partial) heads config, or None for all defaults.
+    Returns: a new, complete config dict (JSON-serialisable when the input is).
+    Raises: ValueError naming the key for an unknown key, a non-mapping section or a bad value.
+    """
+    config = {} if config is None else config
+    if not isinstance(config, Mapping):
+        raise ValueError(f"heads config must be a mapping, got {type(config).__name__}")
+    unknown = sorted(set(config) - set(DEFAULT_CONFIG))
+    if unknown:
+        raise ValueError(f"heads config: unknown key(s) {unknown}; expected some of {sorted(DEFAULT_CONFIG)}")
+    resolved: dict[str, Any] = {}
+    for name in (*MODULE_NAMES, "normalization"):
+        resolved[name] = _merge_section(name, DEFAULT_CONFIG[name], config.get(name))
+    seed = config.get("seed", DEFAULT_CONFIG["seed"])
+    if seed is not None and not isinstance(seed, int):
+        raise ValueError(f"heads config: seed must be an integer or null, got {seed!r}")
+    resolved["seed"] = seed
+    return resolved
+
+
+def classifier_seed(base_seed: int | None, module: str, key: int) -> int | None:
+    """Seed of one classifier: distinct per (module, key), reproducible from the run's seed."""
+    if base_seed is None:
+        return None
+    return (int(base_seed) * 1_000_003 + MODULE_NAMES.index(module) * 100_003 + int(key)) % (2**31 - 1)

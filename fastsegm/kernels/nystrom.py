@@ -1,0 +1,97 @@
+"""The data pass of FALKON: G = K_Mn K_nM and R = K_Mn Y, accumulated block by block in float64.
+
+Why G is formed once instead of running CG over K_nM (the `falkon` library's way): each CG
+iteration needs K_Mn (K_nM v), i.e. two passes over the n x M kernel matrix. Storing K_nM costs
+n M words and makes those 2 x maxiter passes memory-bound (8 n M bytes per iteration in float32,
+160 n M bytes for maxiter = 20); recomputing it costs 2 n M d flops per iteration. Forming
+G = K_Mn K_nM costs n M^2 flops with the symmetric product below (2 n M^2 as a plain GEMM) at GEMM
+speed, once; the 20 CG iterations then live in M x M (about 6 M^2 flops each, negligible).
+  * against recomputation, G wins whenever M < 2 x maxiter x d (always, for these features);
+  * against a stored K_nM, G wins when M / R_gemm < 160 / bandwidth, i.e. M < 160 R / B: about
+    2000 for a 2-core AVX-512 CPU (R ~ 190 Gflop/s, B ~ 15 GB/s) and for an H100 (R ~ 50 Tflop/s
+    fp32, B ~ 3 TB/s), beyond the M <= 1000 of SPEC.md s3. It also needs no n x M storage, so the
+    memory cap only bounds the block size, and it accumulates G in float64 as SPEC.md s3 asks
+    (CG then runs in exact float64 arithmetic: lambda = 1e-7 squares float32's conditioning).
+
+The symmetric product: the M columns are split into groups of about `GROUP_WIDTH` and only the
+blocks on and above the diagonal are multiplied, (s + 1) / (2 s) of the flops of a full GEMM for s
+groups; narrower groups save more flops but run the GEMM less efficiently.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tqdm.auto import tqdm
+
+from fastsegm.kernels.options import FalkonOptions
+
+#: Column-group width of the symmetric product (s = M / width groups; M = 1000 -> 4 groups).
+GROUP_WIDTH = 256
+
+
+def column_groups(m: int, width: int = GROUP_WIDTH) -> list[slice]:
+    """Split range(m) into about m / width contiguous, nearly equal slices."""
+    count = max(1, round(m / width))
+    edges = [round(i * m / count) for i in range(count + 1)]
+    return [slice(edges[i], edges[i + 1]) for i in range(count) if edges[i + 1] > edges[i]]
+
+
+def add_symmetric_product(gram: torch.Tensor, block: torch.Tensor, groups: list[slice]) -> None:
+    """gram[upper blocks] += block^T block, upper triangle of groups only (mirror with `symmetrize`).
+
+    Takes: gram (M, M) float64; block (b, M) in the data dtype (the product runs in that dtype over
+    the b rows of the block, the sum over blocks in float64).
+    """
+    same_dtype = block.dtype == gram.dtype
+    for i, rows in enumerate(groups):
+        left = block[:, rows]
+        for cols in groups[i:]:
+            if same_dtype:
+                gram[rows, cols].addmm_(left.T, block[:, cols])
+            else:
+                gram[rows, cols] += left.T @ block[:, cols]
+
+
+def symmetrize(gram: torch.Tensor, groups: list[slice]) -> torch.Tensor:
+    """Copy the upper group blocks into the lower ones (in place); returns gram."""
+    for i, rows in enumerate(groups):
+        for cols in groups[i + 1:]:
+            gram[cols, rows] = gram[rows, cols].T
+    return gram
+
+
+def nystrom_products(kernel, X: torch.Tensor, centers: torch.Tensor, Y: torch.Tensor,
+                     options: FalkonOptions, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    """G = K_Mn K_nM and R = K_Mn Y without ever holding K_nM.
+
+    Takes: the kernel; X (n, d) on any device (blocks are moved to the centres' device and `dtype`);
+    centers (M, d) in `dtype` on the compute device; Y (n, k) targets; the options (memory cap).
+    Returns: G (M, M) and R (M, k), float64, on the compute device.
+    Raises ValueError when the memory cap cannot hold the M x M matrices and one row.
+    """
+    device = centers.device
+    n, d = X.shape
+    m, k = centers.shape[0], Y.shape[1]
+    itemsize = torch.empty((), dtype=dtype).element_size()
+    # Held for the whole fit: G, K_MM, H, T, A (float64) and the centres.
+    fixed = 5 * m * m * 8 + m * d * itemsize + m * k * 8
+    converted = X.device != device or X.dtype != dtype
+    row_bytes = (m + (d if converted else 0) + k) * itemsize
+    rows = options.block_rows_for(row_bytes, fixed, n)
+    gram = torch.zeros(m, m, dtype=torch.float64, device=device)
+    cross = torch.zeros(m, k, dtype=torch.float64, device=device)
+    groups = column_groups(m)
+    bias = kernel.column_bias(centers)
+    buffer = torch.empty(rows, m, dtype=dtype, device=device)
+    starts = range(0, n, rows)
+    for start in tqdm(starts, total=math.ceil(n / rows), desc="kernel blocks", leave=False,
+                      disable=not options.progress):
+        stop = min(start + rows, n)
+        x_block = X[start:stop].to(device=device, dtype=dtype, non_blocking=True)
+        block = kernel.block(x_block, centers, bias, out=buffer[: stop - start])
+        add_symmetric_product(gram, block, groups)
+        y_block = Y[start:stop].to(device=device, dtype=dtype, non_blocking=True)
+        cross += block.T @ y_block
+    return symmetrize(gram, groups), cross

@@ -1,0 +1,258 @@
+"""Mean +- std over trials for each configuration a table, figure or claim uses.
+
+A *cell* is one configuration of one dataset summarised over its trials. Cell names:
+`<method>` (the benchmark configuration), `<method>@<variant>` (e.g. `ours@no_shuffle`,
+`full@one_epoch`), and `<baseline>@no_shuffle` for a Mask R-CNN baseline trained with
+`shuffle = false`. A *curve* is a list of cells of one method along its n_B sweep (kernel methods)
+or its time budgets (baselines), for the trade-off figures.
+
+Std is the population std (ddof = 0). A configuration with fewer trials than expected keeps its
+mean over the trials it has and says which trials are missing (`Cell.missing_trials`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import defaultdict
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from fastsegm.reporting.collect import METRIC_KEYS
+from fastsegm.reporting.runs import Run
+
+VALUE_KEYS = METRIC_KEYS + ("train_time_s", "after_acquisition_s")
+BASELINES = ("full", "output_layers", "store_features")
+#: Variant label a baseline's one-epoch (shuffled) run carries for the shuffling ablation.
+ONE_EPOCH_VARIANT = "one_epoch"
+NO_SHUFFLE_VARIANT = "no_shuffle"
+
+
+@dataclasses.dataclass(frozen=True)
+class Stat:
+    """mean and population std (ddof = 0) of n values; mean None when n == 0; std None if unknown."""
+
+    mean: float | None
+    std: float | None
+    n: int
+
+    @classmethod
+    def of(cls, values: Iterable[float | None]) -> "Stat":
+        kept = [float(v) for v in values if v is not None and not math.isnan(v)]
+        if not kept:
+            return cls(None, None, 0)
+        return cls(float(np.mean(kept)), float(np.std(kept, ddof=0)), len(kept))
+
+
+@dataclasses.dataclass
+class Cell:
+    """One configuration of one dataset over its trials.
+
+    values: Stat per VALUE_KEYS entry; trials: the trial indices that have a metrics file;
+    n_expected: trials the run should have (None if unknown); config: the selected meta fields
+    (method, variant, n_B, budget_s, shuffle); note: how it was chosen, when that needs saying.
+    """
+
+    name: str
+    dataset: str
+    values: dict[str, Stat]
+    trials: tuple[int, ...]
+    n_expected: int | None
+    config: dict[str, Any]
+    note: str = ""
+
+    def stat(self, key: str) -> Stat:
+        return self.values.get(key, Stat(None, None, 0))
+
+    @property
+    def n(self) -> int:
+        return len(self.trials)
+
+    @property
+    def missing_trials(self) -> tuple[int, ...]:
+        if self.n_expected is None:
+            return ()
+        return tuple(t for t in range(self.n_expected) if t not in self.trials)
+
+    def trials_label(self) -> str:
+        """"3", or "2 of 3 (missing trial 2)" when trials are missing."""
+        missing = self.missing_trials
+        if not missing and (self.n_expected is None or self.n >= self.n_expected):
+            return str(self.n)
+        which = ", ".join(str(t) for t in missing)
+        return f"{self.n} of {self.n_expected} (missing trial {which})"
+
+
+@dataclasses.dataclass
+class ResultSet:
+    """Cells and curves per dataset: cells[dataset][name], curves[dataset][method] (sorted by time)."""
+
+    cells: dict[str, dict[str, Cell]]
+    curves: dict[str, dict[str, list[Cell]]]
+    n_expected: int | None = None
+    trials_source: str = ""
+
+    def cell(self, dataset: str, name: str) -> Cell | None:
+        return self.cells.get(dataset, {}).get(name)
+
+
+def summarise(name: str, dataset: str, runs: list[Run], n_expected: int | None,
+              config: Mapping[str, Any], note: str = "") -> Cell:
+    """The Cell of `runs` (the trials of one configuration)."""
+    values = {key: Stat.of(run.value(key) for run in runs) for key in VALUE_KEYS}
+    trials = tuple(sorted({run.meta["trial"] for run in runs}))
+    return Cell(name, dataset, values, trials, n_expected, dict(config), note)
+
+
+def _config_key(meta: Mapping[str, Any]) -> tuple:
+    return (meta["method"], meta["variant"], meta["n_B"], meta["budget_s"], meta["shuffle"])
+
+
+def cell_name(meta: Mapping[str, Any]) -> str:
+    """The cell a run's configuration belongs to (see the module docstring)."""
+    suffix = meta["variant"]
+    if suffix is None and meta["shuffle"] is False:
+        suffix = NO_SHUFFLE_VARIANT
+    return meta["method"] if suffix is None else f"{meta['method']}@{suffix}"
+
+
+def expected_trials(provenance: list[Mapping[str, Any]], runs: list[Run],
+                    override: int | None = None) -> tuple[int | None, str]:
+    """How many trials each configuration should have, and where that number comes from.
+
+    Order: `override`; else `trials` / `n_trials` (an int or a list) or `seeds` (a list) in a
+    provenance record's config (top level or one level down; the largest if they disagree); else
+    the most trials any configuration has.
+    """
+    if override is not None:
+        if override < 1:
+            raise ValueError(f"--trials must be >= 1, got {override}")
+        return override, "given on the command line"
+    found = []
+    for record in provenance:
+        config = record.get("config")
+        if not isinstance(config, Mapping):
+            continue
+        sections = [config] + [v for v in config.values() if isinstance(v, Mapping)]
+        for section in sections:
+            for key in ("trials", "n_trials", "seeds"):
+                value = section.get(key)
+                if isinstance(value, bool):
+                    continue
+                if isinstance(value, int) and key != "seeds":
+                    found.append(value)
+                elif isinstance(value, (list, tuple)) and value:
+                    found.append(len(value))
+    if found:
+        return max(found), "the run's config (provenance)"
+    counts = defaultdict(set)
+    for run in runs:
+        counts[(run.meta["dataset"],) + _config_key(run.meta)].add(run.meta["trial"])
+    if not counts:
+        return None, "no runs"
+    return max(len(t) for t in counts.values()), "the most trials any configuration has"
+
+
+def _pick_benchmark(configs: dict[tuple, list[Run]], preferred_n_B: int | None) -> tuple[tuple, str]:
+    """The benchmark configuration among those of one cell name, and a note when a choice was made."""
+    full_runs = [k for k in configs if k[3] is None]
+    if not full_runs:
+        key = max(configs, key=lambda k: k[3])
+        return key, f"no run without a time budget: the largest budget ({key[3]:g} s) stands in"
+    if len(full_runs) == 1:
+        return full_runs[0], ""
+    n_Bs = sorted({k[2] for k in full_runs if k[2] is not None})
+    if not n_Bs:
+        return full_runs[0], f"{len(full_runs)} configurations differ only in shuffle: the first stands in"
+    if preferred_n_B in n_Bs:
+        choice, why = preferred_n_B, "the paper's setting"
+    else:
+        choice, why = max(n_Bs), "the largest of the sweep"
+    key = next(k for k in full_runs if k[2] == choice)
+    return key, f"n_B = {choice} ({why}; sweep {n_Bs})"
+
+
+def build_results(runs: list[Run], n_expected: int | None, trials_source: str = "",
+                  preferred_n_B: Mapping[str, Mapping[str, int]] | None = None,
+                  counterpart: Mapping[str, str] | None = None) -> ResultSet:
+    """Cells and curves of every dataset in `runs`.
+
+    preferred_n_B[paper dataset][method]: the n_B that makes the benchmark cell when a sweep was run
+    (the paper's, or one given on the command line); counterpart maps a dataset to the paper dataset
+    whose preferences apply (synth_ycbv -> ycbv). Baselines without a one-epoch run get an
+    `@one_epoch` cell copied from their benchmark cell, with a note saying so.
+    """
+    preferred_n_B = preferred_n_B or {}
+    counterpart = counterpart or {}
+    grouped: dict[str, dict[str, dict[tuple, list[Run]]]] = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
+    for run in runs:
+        grouped[run.meta["dataset"]][cell_name(run.meta)][_config_key(run.meta)].append(run)
+
+    cells: dict[str, dict[str, Cell]] = {}
+    curves: dict[str, dict[str, list[Cell]]] = {}
+    for dataset, by_name in grouped.items():
+        prefs = preferred_n_B.get(dataset) or preferred_n_B.get(counterpart.get(dataset, ""), {})
+        cells[dataset], curves[dataset] = {}, {}
+        for name, configs in sorted(by_name.items()):
+            method = name.split("@")[0]
+            key, note = _pick_benchmark(configs, prefs.get(method))
+            cells[dataset][name] = summarise(name, dataset, configs[key], n_expected,
+                                             _config_dict(key), note)
+            curve = _curve(dataset, name, method, configs, n_expected)
+            if curve:
+                curves[dataset][name] = curve
+        for baseline in BASELINES:
+            bench = cells[dataset].get(baseline)
+            one_epoch = f"{baseline}@{ONE_EPOCH_VARIANT}"
+            if bench is not None and one_epoch not in cells[dataset]:
+                cells[dataset][one_epoch] = dataclasses.replace(
+                    bench, name=one_epoch,
+                    note="no one-epoch run: the benchmark run stands in" + (f"; {bench.note}" if bench.note else ""))
+    return ResultSet(cells, curves, n_expected, trials_source)
+
+
+def _config_dict(key: tuple) -> dict[str, Any]:
+    return dict(zip(("method", "variant", "n_B", "budget_s", "shuffle"), key))
+
+
+def _curve(dataset: str, name: str, method: str, configs: dict[tuple, list[Run]],
+           n_expected: int | None) -> list[Cell]:
+    """The trade-off points of one cell name: baselines over budgets, kernel methods over n_B."""
+    if method in BASELINES:
+        keys = [k for k in configs if k[3] is not None]
+    else:
+        keys = [k for k in configs if k[3] is None and k[2] is not None]
+        if len(keys) < 2:
+            return []
+    points = []
+    for key in keys:
+        cell = summarise(name, dataset, configs[key], n_expected, _config_dict(key))
+        if cell.stat("after_acquisition_s").mean is None and key[3] is not None:
+            # A budget checkpoint without timing rows: its budget is the best time we have.
+            cell.values["after_acquisition_s"] = Stat(float(key[3]), 0.0, 0)
+            cell.note = "time = the budget (no timing rows)"
+        points.append(cell)
+    return sorted(points, key=lambda c: (c.stat("after_acquisition_s").mean or 0.0,
+                                         c.config["n_B"] or 0, c.config["budget_s"] or 0))
+
+
+def nearest_point(points: list[Cell], seconds: float, key: str) -> Cell | None:
+    """The point of a trade-off curve whose time after acquisition is nearest `seconds`.
+
+    Only points that have both `key` and a time count; ties go to the earlier (shorter) point.
+    """
+    usable = [c for c in points
+              if c.stat(key).mean is not None and c.stat("after_acquisition_s").mean is not None]
+    if not usable:
+        return None
+    return min(usable, key=lambda c: abs(c.stat("after_acquisition_s").mean - seconds))
+
+
+def stream_point(results: ResultSet, dataset: str, name: str, n_B: int) -> Cell | None:
+    """The cell of `name` run with `n_B` Minibootstrap batches: from its curve, else its benchmark cell."""
+    point = next((c for c in results.curves.get(dataset, {}).get(name, []) if c.config.get("n_B") == n_B), None)
+    if point is None:
+        cell = results.cell(dataset, name)
+        point = cell if cell is not None and cell.config.get("n_B") == n_B else None
+    return point

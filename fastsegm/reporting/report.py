@@ -1,0 +1,215 @@
+"""`fastsegm report`: results/{run}/ -> paper_figures/{run}/{tables,figures,timings}/ and report.md.
+
+`build_report` computes everything from the tidy files and writes it (atomic writes);
+`render_report` only turns the computed pieces into the Markdown text.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from fastsegm.atomic import write_text
+from fastsegm.reporting.cells import ResultSet, build_results, expected_trials
+from fastsegm.reporting.claims import ClaimResult, evaluate_claims, load_claims_spec
+from fastsegm.reporting.collect import Collected, collect
+from fastsegm.reporting.figures import PAPER_FIGURE, plot_tradeoff, tradeoff_records
+from fastsegm.reporting.published import load_published, paper_dataset, paper_label, published_results
+from fastsegm.reporting.render import Table, to_csv, to_markdown, write_table
+from fastsegm.reporting.runs import join_runs
+from fastsegm.reporting.tables import paper_tables, stream_table
+from fastsegm.reporting.timings import after_acquisition_table, extraction_fps_table, phase_table
+
+
+@dataclasses.dataclass
+class Report:
+    """What `build_report` computed and where it wrote it (paths relative to `out_dir`)."""
+
+    out_dir: Path
+    run: str | None
+    collected: Collected
+    measured: ResultSet
+    published: dict[str, Any]
+    claims: list[ClaimResult]
+    paper_claims: list[ClaimResult]
+    tables: list[Table]
+    timing_tables: list[Table]
+    figures: dict[str, list[str]]
+    files: list[str]
+
+
+def _stream_n_B(spec: Mapping[str, Any]) -> int:
+    for claim in spec["claims"]:
+        for check in claim["checks"]:
+            if check["kind"] == "stream":
+                return int(check["n_B"])
+    return 2
+
+
+def build_report(results_dir: str | os.PathLike, out_dir: str | os.PathLike, run: str | None = None,
+                 trials: int | None = None, n_B: Mapping[str, int] | None = None,
+                 claims_path: str | os.PathLike | None = None,
+                 published_path: str | os.PathLike | None = None) -> Report:
+    """Read every tidy file under `results_dir` and write the report under `out_dir`.
+
+    run: keep only that run's files; trials: the expected trial count (default: the config, else the
+    most seen); n_B: method -> n_B of the benchmark cell when a sweep was run (default: the paper's
+    setting when it was run, else the largest). Raises FileNotFoundError / ValueError on bad input.
+    """
+    out = Path(out_dir)
+    collected = collect(results_dir, run)
+    runs = join_runs(collected.metrics, collected.timings)
+    published = load_published(published_path)
+    spec = load_claims_spec(claims_path)
+    n_expected, source = expected_trials(collected.provenance, runs, trials)
+    datasets = sorted({r.meta["dataset"] for r in runs})
+    prefs = {d: {**published.get("n_B", {}).get(paper_dataset(published, d) or "", {}), **(n_B or {})}
+             for d in datasets}
+    measured = build_results(runs, n_expected, source, prefs, published["counterparts"])
+    paper = published_results(published)
+
+    files: list[str] = []
+    tables = paper_tables(measured, paper, published)
+    tables += [stream_table(d, measured, paper, published, n_B=_stream_n_B(spec)) for d in datasets]
+    for table in tables:
+        files += [str(p.relative_to(out)) for p in write_table(table, out / "tables").values()]
+    timing_tables = [phase_table(runs, n_expected), extraction_fps_table(collected.timings, published),
+                     after_acquisition_table(runs, n_expected)]
+    for table in timing_tables:
+        write_text(out / "timings" / f"{table.name}.csv", to_csv(table))
+        files.append(f"timings/{table.name}.csv")
+
+    figures: dict[str, list[str]] = {}
+    for dataset in datasets:
+        records = tradeoff_records(measured, dataset)
+        if not records:
+            continue
+        stem = out / "figures" / f"tradeoff_{dataset}"
+        data = Table(stem.name, "", list(records[0]), [], records)
+        write_text(stem.with_suffix(".csv"), to_csv(data))
+        fig = PAPER_FIGURE.get(paper_dataset(published, dataset) or "", "Fig. 6/7")
+        paths = plot_tradeoff(records, f"{dataset}: mAPs vs time after acquisition (as {fig})", stem)
+        figures[dataset] = [str(p.relative_to(out)) for p in paths] + [str(stem.with_suffix('.csv').relative_to(out))]
+        files += figures[dataset]
+
+    claims = evaluate_claims(measured, spec, datasets)
+    paper_claims = evaluate_claims(paper, spec)
+    claim_rows = [{"dataset": c.dataset, "claim": c.claim, "status": c.status, "check": k.description,
+                   "check_status": k.status, "numbers": k.numbers} for c in claims for k in c.checks]
+    write_text(out / "claims.csv", to_csv(Table("claims", "", [], [], claim_rows)))
+    files.append("claims.csv")
+    report = Report(out, run, collected, measured, published, claims, paper_claims, tables, timing_tables,
+                    figures, files)
+    write_text(out / "report.md", render_report(report, spec))
+    return report
+
+
+def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
+    paper_status = {(c.dataset, c.claim): c.status for c in report.paper_claims}
+    tol = spec["tolerance"]
+    lines = ["## Claims (SPEC.md s11)", "",
+             f"Decided from this run's numbers with the checks of `{spec['where']}`; "
+             f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}). "
+             "The last column gives the verdict of the same checks on the paper's numbers of the real counterpart.", ""]
+    for claim in spec["claims"]:
+        lines.append(f"- **Claim {claim['id']}.** {claim['text']}")
+    for dataset in sorted({c.dataset for c in report.claims}):
+        real = paper_dataset(report.published, dataset)
+        rows = []
+        for c in (c for c in report.claims if c.dataset == dataset):
+            rows.append([c.claim, c.status, c.numbers, paper_status.get((real, c.claim), "—")])
+        table = Table(f"claims_{dataset}", "", ["Claim", "Status", "Deciding numbers", "On the paper's numbers"],
+                      rows, [])
+        lines += ["", f"### {dataset}" + (f" (paper counterpart: {real})" if real and real != dataset else ""), "",
+                  to_markdown(table).rstrip()]
+    return lines
+
+
+def _provenance_section(collected: Collected) -> list[str]:
+    lines = ["## Provenance", ""]
+    records = collected.provenance
+    if not records:
+        return lines + [f"No provenance file (provenance.json) under `{collected.root}`."]
+    primary = min(records, key=lambda r: (len(Path(r["path"]).parts), r["path"]))
+    revisions = sorted({str(r.get("git_revision")) for r in records})
+    devices = sorted({str(r.get("device")) for r in records})
+    dates = sorted(str(r.get("date")) for r in records if r.get("date"))
+    lines += [f"- provenance files: {len(records)} (shown: `{primary['path']}`)",
+              f"- git revision: {', '.join(f'`{r}`' for r in revisions)}",
+              f"- device: {'; '.join(devices)}",
+              f"- host: {', '.join(sorted({str(r.get('host')) for r in records}))}",
+              f"- date: {dates[0] + ' to ' + dates[-1] if dates else '—'}"]
+    versions = primary.get("versions") or {}
+    if versions:
+        lines += ["", "| library | version |", "|---|---|"]
+        lines += [f"| {k} | {v if v is not None else '—'} |" for k, v in versions.items()]
+    config = primary.get("config")
+    lines += ["", "Resolved config:", "", "```yaml",
+              yaml.safe_dump(config, sort_keys=False).rstrip() if config else "(none recorded)", "```"]
+    return lines
+
+
+def render_report(report: Report, spec: Mapping[str, Any]) -> str:
+    """The Markdown of report.md: summary, inputs, tables, figures, timings, claims, provenance."""
+    m = report.measured
+    datasets = sorted(m.cells)
+    now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    lines = [f"# fastsegm report: run {report.run or ', '.join(sorted({str(x['meta']['run']) for x in report.collected.metrics}))}",
+             "", f"Generated by `fastsegm report` at {now} from `{report.collected.root}`: "
+             f"{len(report.collected.metrics)} metrics files, {len(report.collected.timings)} timing rows, "
+             f"{len(report.collected.provenance)} provenance records. Every number below is read from those files.", ""]
+    lines += ["## Summary of the claims", ""]
+    ids = [c["id"] for c in spec["claims"]]
+    summary = [[d] + [next(c.status for c in report.claims if c.dataset == d and c.claim == i) for i in ids]
+               for d in datasets]
+    lines += [to_markdown(Table("summary", "", ["Dataset"] + [f"Claim {i}" for i in ids], summary, [])).rstrip(), ""]
+
+    lines += ["## Inputs", "",
+              "- datasets: " + ", ".join(f"{d} (compared with the paper's numbers on {paper_label(report.published, d)})"
+                                for d in datasets),
+              f"- expected trials per configuration: {m.n_expected} ({m.trials_source})"]
+    flagged = [(d, c) for d in datasets for c in m.cells[d].values() if c.missing_trials]
+    flagged += [(d, p) for d in datasets for pts in m.curves.get(d, {}).values() for p in pts if p.missing_trials]
+    if flagged:
+        lines.append("- **missing trials** (means and stds are over the trials present):")
+        lines += [f"  - {d} {c.name} {_point(c)}: {c.trials_label()}" for d, c in flagged]
+    else:
+        lines.append("- missing trials: none")
+    lines += ["- how the report reads the files: a timing row joins a metrics file on run, dataset, method, "
+              "variant, trial, and on seed / n_B / budget_s / shuffle where the row sets them (an empty field "
+              "is a phase shared by the trial's runs, e.g. one extraction for the whole n_B sweep). The benchmark "
+              "configuration of a method is its run without a time budget; in an n_B sweep, the paper's n_B "
+              "when it was run, else the largest (override: `--n-B METHOD=N`).",
+              "- std: population std (ddof = 0) over trials, in every table.", ""]
+
+    lines += ["## Tables", ""]
+    for table in report.tables:
+        lines += [to_markdown(table, heading=f"### {table.title}").rstrip(),
+                  "", f"Files: [CSV](tables/{table.name}.csv), [Markdown](tables/{table.name}.md), "
+                  f"[LaTeX](tables/{table.name}.tex)", ""]
+    lines += ["## Figures", ""]
+    if not report.figures:
+        lines += ["No trade-off curve: no n_B sweep and no baseline time budgets in these results.", ""]
+    for dataset, paths in report.figures.items():
+        png, pdf, data = paths
+        lines += [f"### Trade-off on {dataset}", "", f"![mAPs vs time after acquisition, {dataset}]({png})", "",
+                  f"Files: [PNG]({png}), [PDF]({pdf}), [data (CSV)]({data}). Mean line and ± one std band over trials.", ""]
+    lines += ["## Timings", ""]
+    for table in report.timing_tables:
+        body = to_markdown(table, heading=f"### {table.title}").rstrip() if table.rows else \
+            f"### {table.title}\n\nNo timing rows."
+        lines += [body, "", f"File: [CSV](timings/{table.name}.csv)", ""]
+    lines += _claims_section(report, spec) + [""]
+    lines += _provenance_section(report.collected) + [""]
+    return "\n".join(lines)
+
+
+def _point(cell: Any) -> str:
+    if cell.config.get("budget_s") is not None:
+        return f"(budget {cell.config['budget_s']:g} s)"
+    return f"(n_B = {cell.config['n_B']})" if cell.config.get("n_B") is not None else ""

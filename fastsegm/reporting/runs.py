@@ -1,0 +1,125 @@
+"""One record per measured run: a metrics file joined with its timing rows.
+
+Join rule: a timing row belongs to a metrics file when run, dataset, method, variant and trial are
+equal, and each of seed, n_B, budget_s, shuffle is equal or empty in the row. An empty field marks a
+phase shared by several runs of a trial, e.g. the one extraction that serves the whole n_B sweep
+(SPEC.md s6). Per phase the most specific row wins, so a run-wide row never adds to a per-budget one.
+
+Train Time = sum of a run's phases; time after acquisition = the sum without the phases absorbed
+in data acquisition (`extraction`, `store_features`), the stream setting of Sec. VII.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import defaultdict
+from typing import Any, Iterable
+
+from fastsegm.reporting.collect import METRIC_KEYS
+
+#: Phases that run while the images are acquired, so the stream setting does not wait for them.
+ACQUISITION_PHASES = ("extraction", "store_features")
+IDENTITY_FIELDS = ("run", "dataset", "method", "variant", "trial")
+SHARED_FIELDS = ("seed", "n_B", "budget_s", "shuffle")
+
+
+@dataclasses.dataclass
+class Run:
+    """A metrics file and its timings.
+
+    meta: the RunMeta fields; metrics: the four mAPs (percent); phases: seconds per phase;
+    phase_images: images per phase where the timer recorded them; train_time_s and
+    after_acquisition_s are None when no timing row matched.
+    """
+
+    meta: dict[str, Any]
+    metrics: dict[str, float]
+    path: str
+    phases: dict[str, float]
+    phase_images: dict[str, int]
+
+    @property
+    def train_time_s(self) -> float | None:
+        return sum(self.phases.values()) if self.phases else None
+
+    @property
+    def after_acquisition_s(self) -> float | None:
+        if not self.phases:
+            return None
+        return sum(s for phase, s in self.phases.items() if phase not in ACQUISITION_PHASES)
+
+    def value(self, key: str) -> float | None:
+        """A metric, `train_time_s` or `after_acquisition_s`."""
+        if key in self.metrics:
+            return self.metrics[key]
+        if key in ("train_time_s", "after_acquisition_s"):
+            return getattr(self, key)
+        raise KeyError(f"unknown value {key!r}")
+
+
+def _meta_key(meta: dict[str, Any], fields: Iterable[str]) -> tuple:
+    return tuple(meta[f] for f in fields)
+
+
+def check_unique_timing_rows(rows: list[dict[str, Any]]) -> None:
+    """Raise ValueError when two timing rows have the same meta and phase (they would count twice)."""
+    seen: dict[tuple, dict[str, Any]] = {}
+    for row in rows:
+        key = _meta_key(row, IDENTITY_FIELDS + SHARED_FIELDS) + (row["phase"],)
+        if key in seen:
+            first = seen[key]
+            raise ValueError(f"timing row {row['path']}:{row['line']} repeats phase {row['phase']!r} of "
+                             f"{first['path']}:{first['line']} for the same run; remove one of them")
+        seen[key] = row
+
+
+def _specificity(row: dict[str, Any], meta: dict[str, Any]) -> int | None:
+    """How many shared fields the row matches exactly; None if one of them contradicts the run."""
+    score = 0
+    for field in SHARED_FIELDS:
+        if row[field] is None:
+            continue
+        if row[field] != meta[field]:
+            return None
+        score += 1
+    return score
+
+
+def join_runs(metrics: list[dict[str, Any]], timings: list[dict[str, Any]]) -> list[Run]:
+    """Join metrics records (collect.load_metrics_file) with timing rows (collect.load_timing_file).
+
+    Returns one Run per metrics record, in input order. Raises ValueError when two metrics files
+    have the same meta, when timing rows repeat, or when two equally specific rows give one phase.
+    """
+    by_meta: dict[tuple, str] = {}
+    for record in metrics:
+        key = _meta_key(record["meta"], IDENTITY_FIELDS + SHARED_FIELDS)
+        if key in by_meta:
+            raise ValueError(f"metrics files {by_meta[key]} and {record['path']} have the same meta "
+                             f"{record['meta']}; each run must be scored once")
+        by_meta[key] = record["path"]
+    check_unique_timing_rows(timings)
+    candidates: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for row in timings:
+        candidates[_meta_key(row, IDENTITY_FIELDS)].append(row)
+
+    runs = []
+    for record in metrics:
+        meta = record["meta"]
+        best: dict[str, tuple[int, dict[str, Any]]] = {}
+        for row in candidates.get(_meta_key(meta, IDENTITY_FIELDS), []):
+            score = _specificity(row, meta)
+            if score is None:
+                continue
+            held = best.get(row["phase"])
+            if held is not None and held[0] == score:
+                raise ValueError(f"{record['path']}: phase {row['phase']!r} is given by two timing rows "
+                                 f"equally specific for this run: {held[1]['path']}:{held[1]['line']} "
+                                 f"and {row['path']}:{row['line']}")
+            if held is None or score > held[0]:
+                best[row["phase"]] = (score, row)
+        phases = {phase: row["seconds"] for phase, (_, row) in best.items()}
+        images = {phase: row["n_images"] for phase, (_, row) in best.items() if row["n_images"]}
+        runs.append(Run(meta=dict(meta), metrics={k: record[k] for k in METRIC_KEYS},
+                        path=record["path"], phases=phases, phase_images=images))
+    return runs

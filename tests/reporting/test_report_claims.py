@@ -1,0 +1,169 @@
+"""The claims engine decides each claim both ways, and finds the paper's own numbers holding."""
+
+import pytest
+
+from fastsegm.reporting.claims import FAILS, HOLDS, NOT_RUN, evaluate_claims, load_claims_spec
+from fastsegm.reporting.published import load_published, published_results
+from reporting_fakes import cell, resultset
+
+SPEC = load_claims_spec()
+
+
+def _claim(results, claim_id, dataset="ycbv"):
+    return next(c for c in evaluate_claims(results, SPEC, [dataset]) if c.claim == claim_id)
+
+
+def _seg(name, segm, time=None, std=0.5, **kw):
+    values = {"mAP50_segm": segm}
+    if time is not None:
+        values["train_time_s"] = time
+    return cell(name, std=std, **values, **kw)
+
+
+@pytest.mark.parametrize("ours, ol, status", [
+    ((80.0, 100.0), (82.0, 1000.0), HOLDS),     # -2 points at 10x less time
+    ((78.0, 100.0), (82.0, 1000.0), FAILS),     # -4 points
+    ((83.0, 300.0), (82.0, 1000.0), FAILS),     # only 3.3x faster
+])
+def test_claim_1(ours, ol, status):
+    results = resultset([_seg("ours", *ours), _seg("output_layers", *ol)])
+    assert _claim(results, "1").status == status
+
+
+@pytest.mark.parametrize("full, others, ratio_ok, status", [
+    (90.0, {"ours": 83.0, "ours_serial": 84.0, "oos": 75.0}, True, HOLDS),
+    (83.5, {"ours": 83.0, "ours_serial": 84.0, "oos": 75.0}, True, FAILS),
+    (90.0, {"ours": 83.0}, False, FAILS),
+])
+def test_claim_2(full, others, ratio_ok, status):
+    cells = [_seg("full", full, 1000.0 if ratio_ok else 150.0), _seg("ours", others.pop("ours"), 100.0)]
+    cells += [_seg(name, value) for name, value in others.items()]
+    assert _claim(resultset(cells), "2").status == status
+
+
+def test_claim_2_needs_another_method():
+    claim = _claim(resultset([_seg("full", 90.0, 1000.0)]), "2")
+    assert claim.status == NOT_RUN and claim.checks[0].status == NOT_RUN
+
+
+@pytest.mark.parametrize("ours, oos, std, status", [
+    ((80.0, 100.0), (75.0, 90.0), 0.5, HOLDS),
+    ((80.0, 100.0), (79.5, 90.0), 0.5, FAILS),   # within the 1-point floor
+    ((80.0, 100.0), (77.5, 90.0), 3.0, FAILS),   # within the larger std
+    ((80.0, 200.0), (75.0, 90.0), 0.5, FAILS),   # > 1.5x slower
+])
+def test_claim_3_uses_the_larger_std_as_tolerance(ours, oos, std, status):
+    results = resultset([_seg("ours", *ours, std=std), _seg("oos", *oos, std=0.1)])
+    assert _claim(results, "3").status == status
+
+
+@pytest.mark.parametrize("serial, ours, status", [
+    ((79.5, 200.0), (80.0, 100.0), HOLDS),
+    ((78.0, 200.0), (80.0, 100.0), FAILS),
+    ((81.0, 90.0), (80.0, 100.0), FAILS),
+])
+def test_claim_4(serial, ours, status):
+    results = resultset([_seg("ours_serial", *serial), _seg("ours", *ours)])
+    assert _claim(results, "4").status == status
+
+
+def _stream_results(full_segm_near, full_segm_far=95.0):
+    ours_pts = [cell("ours", mAP50_segm=80.0, after_acquisition_s=20.0, config={"n_B": 2}),
+                cell("ours", mAP50_segm=83.0, after_acquisition_s=60.0, config={"n_B": 10})]
+    full_pts = [cell("full", mAP50_segm=full_segm_near, after_acquisition_s=25.0, config={"budget_s": 25.0}),
+                cell("full", mAP50_segm=full_segm_far, after_acquisition_s=400.0, config={"budget_s": 400.0})]
+    ol_pts = [cell("output_layers", mAP50_segm=30.0, after_acquisition_s=15.0, config={"budget_s": 15.0})]
+    return resultset([], {"ours": ours_pts, "full": full_pts, "output_layers": ol_pts})
+
+
+def test_claim_5_compares_with_the_nearest_budget_both_ways():
+    holds = _claim(_stream_results(50.0), "5")
+    assert holds.status == HOLDS
+    assert "full (budget 25 s, 25.0 s): 50.00" in holds.numbers
+    assert "output_layers (budget 15 s, 15.0 s)" in holds.numbers
+    assert _claim(_stream_results(81.0), "5").status == FAILS
+
+
+def test_claim_5_not_run_without_n_B_2_or_baseline_curves():
+    results = _stream_results(50.0)
+    results.curves["ycbv"]["ours"] = results.curves["ycbv"]["ours"][1:]
+    assert _claim(results, "5").status == NOT_RUN
+    results = _stream_results(50.0)
+    del results.curves["ycbv"]["full"], results.curves["ycbv"]["output_layers"]
+    assert _claim(results, "5").status == NOT_RUN
+
+
+def _shuffle_results(full_drop, ol_drop, ours_gap):
+    return resultset([_seg("full@one_epoch", 90.0), _seg("full@no_shuffle", 90.0 - full_drop),
+                      _seg("output_layers@one_epoch", 80.0), _seg("output_layers@no_shuffle", 80.0 - ol_drop),
+                      _seg("ours", 83.0), _seg("ours@no_shuffle", 83.0 - ours_gap)])
+
+
+@pytest.mark.parametrize("drops, status", [
+    ((40.0, 12.0, 0.5), HOLDS),
+    ((40.0, 8.0, 0.5), FAILS),     # output layers loses < 10 points
+    ((40.0, 12.0, 2.5), FAILS),    # Ours without the Stage-2 shuffle drops more than tol
+])
+def test_claim_6(drops, status):
+    assert _claim(_shuffle_results(*drops), "6").status == status
+
+
+@pytest.mark.parametrize("gap, status", [(0.8, HOLDS), (1.6, FAILS), (-0.9, HOLDS)])
+def test_claim_7(gap, status):
+    results = resultset([_seg("ours", 80.0), _seg("incremental", 80.0 - gap)])
+    assert _claim(results, "7").status == status
+
+
+def test_every_claim_is_not_run_without_data():
+    assert {c.status for c in evaluate_claims(resultset([]), SPEC, ["ycbv"])} == {NOT_RUN}
+
+
+def test_published_numbers_satisfy_claims_1_to_5_and_the_baseline_half_of_6():
+    claims = evaluate_claims(published_results(load_published()), SPEC)
+    status = {(c.dataset, c.claim): c for c in claims}
+    for dataset in ("ycbv", "ho3d"):
+        for claim_id in ("1", "2", "3", "4"):
+            assert status[(dataset, claim_id)].status == HOLDS, (dataset, claim_id, status[(dataset, claim_id)].numbers)
+        six = status[(dataset, "6")]
+        baseline_checks = [c for c in six.checks if "@no_shuffle" in c.description and "ours" not in c.description]
+        assert len(baseline_checks) == 2 and all(c.status == HOLDS for c in baseline_checks)
+        assert six.status == NOT_RUN  # the paper has no Ours run without the Stage-2 shuffle
+        assert status[(dataset, "7")].status == NOT_RUN
+    assert status[("ycbv", "5")].status == HOLDS  # ~82.2 vs ~53.9 for full at ~20 s
+    assert status[("ho3d", "5")].status == NOT_RUN  # the paper writes no HO-3D stream numbers
+    assert "83.06" in status[("ycbv", "1")].numbers and "81.70" in status[("ycbv", "1")].numbers
+
+
+def _spec_file(tmp_path, check):
+    path = tmp_path / "claims.yaml"
+    path.write_text("claims:\n  - id: x\n    text: t\n    checks:\n      - " + check + "\n")
+    return path
+
+
+@pytest.mark.parametrize("check, message", [
+    ("{kind: guess}", "kind must be one of"),
+    ("{kind: compare, left: {cell: ours, value: mAP50_segm}, op: '=>', right: {cell: oos, value: mAP50_segm}}",
+     "op '=>' is not one of"),
+    ("{kind: compare, left: {cell: ours, value: segm50}, right: {cell: oos, value: mAP50_segm}}",
+     "left must be"),
+    ("{kind: compare, left: {cell: ours, value: mAP50_segm}, right: {cell: oos, value: mAP50_segm}, offset: lots}",
+     "offset must be"),
+    ("{kind: highest, cell: full, value: mAP50_segm, among: []}", "among must be a non-empty list"),
+    ("{kind: stream, cell: ours, value: mAP50_segm, baselines: [full]}", "stream needs an integer n_B"),
+])
+def test_malformed_claims_file_names_the_check(tmp_path, check, message):
+    with pytest.raises(ValueError, match=message) as info:
+        load_claims_spec(_spec_file(tmp_path, check))
+    assert "claims[0] (id x).checks[0]" in str(info.value)
+
+
+def test_for_each_expands_and_a_custom_tolerance_applies(tmp_path):
+    path = tmp_path / "claims.yaml"
+    path.write_text("tolerance: {floor: 5, std: none}\nclaims:\n  - id: w\n    text: t\n    checks:\n"
+                    "      - {kind: within, for_each: [a, b], left: {cell: '{method}', value: mAP50_segm},"
+                    " right: {cell: ours, value: mAP50_segm}}\n")
+    spec = load_claims_spec(path)
+    assert [c["left"]["cell"] for c in spec["claims"][0]["checks"]] == ["a", "b"]
+    results = resultset([_seg("ours", 80.0, std=9.0), _seg("a", 76.0), _seg("b", 74.0)])
+    (claim,) = evaluate_claims(results, spec, ["ycbv"])
+    assert [c.status for c in claim.checks] == [HOLDS, FAILS]
