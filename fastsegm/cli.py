@@ -16,6 +16,7 @@ import sys
 COMMAND_MODULES: tuple[str, ...] = (
     "fastsegm.data.commands",
     "fastsegm.data.synth.commands",
+    "fastsegm.models.commands",
     "fastsegm.features.commands",
     "fastsegm.evaluation.commands",
     "fastsegm.reporting.commands",

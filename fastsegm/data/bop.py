@@ -238,27 +238,24 @@ class BopReader:
             raise ValueError(f"{rgb_path}: image is {width}x{height} but the scene's images are "
                              f"{ref_w}x{ref_h} (as {ref_path.name})")
         classes = self.manifest.classes
-        masks, labels, skipped = [], [], 0
-        for gt, (obj_id, is_visible) in enumerate(zip(obj_ids, visible)):
+        for gt, obj_id in enumerate(obj_ids):
             if obj_id not in classes:
                 raise ValueError(f"{scene.gt_path}: image '{im}' instance {gt}: unknown obj_id "
                                  f"{obj_id} (manifest {self.manifest.name} has ids "
                                  f"{min(classes)}..{max(classes)})")
-            if not is_visible:
+        candidates = [gt for gt, is_visible in enumerate(visible) if is_visible]
+        skipped = len(obj_ids) - len(candidates)
+        # One (N, H, W) block filled in place: no per-instance copies, no stacking.
+        block = np.empty((len(candidates), height, width), dtype=bool)
+        labels, kept = [], 0
+        for gt in candidates:
+            read_mask(scene.mask_path(im, gt), out=block[kept])
+            if block[kept].any():
+                labels.append(obj_ids[gt])
+                kept += 1
+            else:  # an empty mask file: invisible after all
                 skipped += 1
-                continue
-            mask_path = scene.mask_path(im, gt)
-            mask = read_mask(mask_path)
-            if mask.shape != (height, width):
-                raise ValueError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but its "
-                                 f"image {rgb_path.name} is {width}x{height}")
-            if not mask.any():
-                skipped += 1
-                continue
-            masks.append(mask)
-            labels.append(obj_id)
-        mask_array = (np.stack(masks).view(np.uint8) if masks
-                      else np.zeros((0, height, width), dtype=np.uint8))
+        mask_array = block[:kept].view(np.uint8)
         sample = Sample(image=image, boxes=boxes_from_masks(mask_array),
                         labels=np.asarray(labels, dtype=np.int64), masks=mask_array,
                         image_id=image_id, file_name=file_name, source=str(rgb_path))

@@ -8,6 +8,7 @@ are skipped and counted.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +45,11 @@ def decode_segmentation(segmentation: Any, height: int, width: int) -> np.ndarra
             raise ValueError(f"RLE counts must be a list or a string, got {type(counts).__name__}")
     else:
         raise ValueError("segmentation must be polygons or an RLE dict with 'size' and 'counts'")
-    return mask_utils.decode(rle).astype(bool)
+    with warnings.catch_warnings():
+        # pycocotools' Cython decode trips a numpy-2 DeprecationWarning on every call; it is
+        # theirs to fix and says nothing about the data.
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module="pycocotools")
+        return mask_utils.decode(rle).astype(bool)
 
 
 class CocoReader:

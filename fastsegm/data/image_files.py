@@ -68,18 +68,27 @@ def read_channel(path: str | os.PathLike, channel: str, size: tuple[int, int] | 
         return np.asarray(band)
 
 
-def read_mask(path: str | os.PathLike) -> np.ndarray:
+def read_mask(path: str | os.PathLike, out: np.ndarray | None = None) -> np.ndarray:
     """Decode a single-channel mask image as (H, W) bool (non-zero = object).
 
     Non-zero rather than 255 so that masks stored as 0/1 are not silently read as empty.
-    Raises FileNotFoundError if missing, ValueError if truncated, not an image or not one channel.
+    out: optional (H, W) bool array to write into (readers fill one (N, H, W) block in place
+    instead of stacking N copies); its shape is the size the mask must have.
+    Raises FileNotFoundError if missing, ValueError if truncated, not an image, not one channel
+    or not of `out`'s size.
     """
     path = Path(path)
     with _open(path, "mask") as image:
         image = _decoded(image, path, "mask")
         if image.mode not in ("L", "1", "P", "I", "I;16"):
             raise ValueError(f"{path}: mask must be a single-channel image, got mode {image.mode}")
-        return np.asarray(image) != 0
+        values = np.asarray(image)
+    if out is None:
+        return values != 0
+    if values.shape != out.shape:
+        raise ValueError(f"{path}: mask is {values.shape[1]}x{values.shape[0]} but its image is "
+                         f"{out.shape[1]}x{out.shape[0]}")
+    return np.not_equal(values, 0, out=out)
 
 
 def image_size(path: str | os.PathLike) -> tuple[int, int]:

@@ -220,6 +220,8 @@ def split_lines(dataset: Manifest | str, root: str | os.PathLike,
     """
     manifest = load_manifest(dataset)
     root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: dataset root not found")
     if manifest.format == "bop":
         return _bop_splits(manifest, root, keyframes, val_list)
     if keyframes is not None:

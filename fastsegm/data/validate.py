@@ -179,4 +179,5 @@ def validate_dataset(dataset: Manifest | str, root: str | os.PathLike, progress:
             split_lines(manifest, root, keyframes=keyframes)
         except _DATA_ERRORS as exc:
             problems.append(_problem(exc, root))
-    return problems
+    # A file can fail two checks with the same message (its header, then its pixels).
+    return list(dict.fromkeys(problems))

@@ -70,8 +70,7 @@ def foreground_areas(strings: Sequence[bytes], totals: Sequence[int] | np.ndarra
             i = int(wrong[0])
             raise MalformedRLE(start + i, f"its runs cover {int(sums[i])} pixels, but the mask has "
                                           f"height * width = {int(totals[start + i])}")
-        index_in_string = np.arange(runs.size) - np.repeat(bounds[:-1], np.diff(bounds))
-        areas[start:stop] = _segment_sums(np.where(index_in_string % 2 == 1, runs, 0), bounds)
+        areas[start:stop] = _odd_run_sums(runs, bounds)
         start = stop
     return areas
 
@@ -82,60 +81,83 @@ def _segment_sums(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     return csum[bounds[1:]] - csum[bounds[:-1]]
 
 
+def _odd_run_sums(runs: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """Sum of the odd-numbered runs (the foreground) of each string: runs[bounds[i] + 1::2] up to
+    bounds[i + 1], taken from the running sum of the array's elements of that parity."""
+    lo, hi = bounds[:-1] + 1, bounds[1:]
+    sums = np.zeros(lo.size, np.int64)
+    for parity in (0, 1):
+        csum = np.concatenate(([0], np.cumsum(runs[parity::2])))
+        mine = (lo % 2) == parity
+        # elements of this parity in [a, b) are part indices ceil((a - parity) / 2) up to ...
+        first, stop = (lo[mine] - parity + 1) // 2, np.maximum((hi[mine] - parity + 1) // 2, 0)
+        sums[mine] = csum[np.maximum(stop, first)] - csum[first]
+    return sums
+
+
 def _decode_chunk(strings: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, tuple[int, str] | None]:
     """Decode several counts strings at once.
 
     Returns (runs, bounds, problem): the run lengths of all strings concatenated, the offsets of
     each string's runs in them (len(strings) + 1 values), and None or (index, reason) of the first
-    malformed string (then runs and bounds are not meaningful).
+    malformed string (then runs and bounds are not meaningful). Works on the characters only where
+    it must and otherwise on the numbers (about 2.5 characters each).
     """
     n = len(strings)
     lengths = np.fromiter((len(s) for s in strings), dtype=np.int64, count=n)
-    if lengths.sum() == 0:
+    char_bounds = np.concatenate(([0], np.cumsum(lengths)))
+    if char_bounds[-1] == 0:
         return np.zeros(0, np.int64), np.zeros(n + 1, np.int64), None
-    chars = np.frombuffer(b"".join(strings), dtype=np.uint8).astype(np.int64) - 48
-    string_of_char = np.repeat(np.arange(n), lengths)
 
-    bad = np.flatnonzero((chars < 0) | (chars > 63))
+    def string_of(char_index: int) -> int:
+        return int(np.searchsorted(char_bounds, char_index, side="right") - 1)
+
+    codes = np.frombuffer(b"".join(strings), dtype=np.uint8) - np.uint8(48)  # wraps below "0"
+    bad = np.flatnonzero(codes > 63)
     if bad.size:
-        return _failed(int(string_of_char[bad[0]]), "it holds a character outside the RLE alphabet "
-                                                      "(ASCII 48-111)")
-    is_last = (chars & 0x20) == 0
-    string_ends = np.cumsum(lengths)[lengths > 0] - 1
-    cut = string_ends[~is_last[string_ends]]
+        return _failed(string_of(bad[0]), "it holds a character outside the RLE alphabet "
+                                          "(ASCII 48-111)")
+    is_last = (codes & 0x20) == 0
+    cut = np.flatnonzero(~is_last[char_bounds[1:][lengths > 0] - 1])
     if cut.size:
-        return _failed(int(string_of_char[cut[0]]), "it ends in the middle of a number")
+        return _failed(int(np.flatnonzero(lengths > 0)[cut[0]]), "it ends in the middle of a number")
 
     ends = np.flatnonzero(is_last)
     starts = np.concatenate(([0], ends[:-1] + 1))
     n_chars = ends - starts + 1
     too_long = np.flatnonzero(n_chars > MAX_CHARS_PER_NUMBER)
     if too_long.size:
-        return _failed(int(string_of_char[ends[too_long[0]]]),
+        return _failed(string_of(ends[too_long[0]]),
                        f"it holds a number longer than {MAX_CHARS_PER_NUMBER} characters")
-    number_of_char = np.cumsum(is_last) - is_last
-    position = np.arange(chars.size) - starts[number_of_char]
-    values = np.add.reduceat((chars & 0x1F) << (5 * position), starts)
-    negative = (chars[ends] & 0x10) != 0
-    values[negative] -= np.left_shift(1, 5 * n_chars[negative])
+    values = (codes[starts] & 0x1F).astype(np.int64)
+    for k in range(1, MAX_CHARS_PER_NUMBER):
+        longer = np.flatnonzero(n_chars > k)
+        if not longer.size:
+            break
+        values[longer] |= (codes[starts[longer] + k] & 0x1F).astype(np.int64) << (5 * k)
+    negative = np.flatnonzero(codes[ends] & 0x10)
+    values[negative] -= np.left_shift(np.int64(1), 5 * n_chars[negative])
+    # bounds[s] = index of string s's first number (the numbers of a string are contiguous).
+    bounds = np.searchsorted(ends, char_bounds, side="left")
 
     # Undo the difference coding: run j (j >= 3) = stored value + run j - 2, i.e. a running sum
-    # along the odd runs (from run 1) and along the even runs (from run 2) of each string.
-    string_of_number = string_of_char[ends]
-    numbers_per_string = np.bincount(string_of_number, minlength=n)
-    bounds = np.concatenate(([0], np.cumsum(numbers_per_string)))
-    index_in_string = np.arange(values.size) - bounds[string_of_number]
-    runs = values.copy()
-    for first in (1, 2):
-        chain = (index_in_string >= first) & (index_in_string % 2 == first % 2)
-        chain_values = values[chain]
-        running = np.cumsum(chain_values)
-        chain_start = index_in_string[chain] == first
-        base = (running - chain_values)[chain_start]
-        runs[chain] = running - base[np.cumsum(chain_start) - 1]
+    # along the odd runs (from run 1) and along the even runs (from run 2) of each string. Within a
+    # string, runs of one parity are every other number of the whole array, so each parity class of
+    # the whole array is split into chains starting at runs 0 (alone), 1 and 2 of each string.
+    chain_start = np.zeros(values.size + 3, dtype=bool)
+    for first in (0, 1, 2):
+        chain_start[bounds[:-1][np.diff(bounds) > first] + first] = True
+    chain_start = chain_start[:values.size]
+    runs = np.empty_like(values)
+    for parity in (0, 1):
+        part, is_start = values[parity::2], chain_start[parity::2]
+        running = np.cumsum(part)
+        base = (running - part)[is_start]
+        runs[parity::2] = running - base[np.cumsum(is_start) - 1]
     negative_run = np.flatnonzero(runs < 0)
     if negative_run.size:
-        return _failed(int(string_of_number[negative_run[0]]), "it decodes to a negative run length")
+        return _failed(int(np.searchsorted(bounds, negative_run[0], side="right") - 1),
+                       "it decodes to a negative run length")
     return runs, bounds, None
 
 

@@ -24,8 +24,6 @@ def rle_from_segmentation(segmentation: Any, height: int, width: int,
     height * width) and compressed. Compressed strings are returned as they are: check them in bulk
     with `check_compressed`. Raises ValueError with the reason (the caller adds the entry's name).
     """
-    from pycocotools import mask as mask_utils
-
     if isinstance(segmentation, list):
         if not allow_polygons:
             raise ValueError("segmentation must be an RLE dict {size, counts}, got a list (polygons "
@@ -37,13 +35,15 @@ def rle_from_segmentation(segmentation: Any, height: int, width: int,
                     or not all(is_number(v) and np.isfinite(v) for v in polygon)):
                 raise ValueError(f"segmentation polygon must be a flat list of >= 3 finite (x, y) "
                                  f"points, got {str(polygon)[:80]}")
+        from pycocotools import mask as mask_utils
+
         return _as_bytes(mask_utils.merge(mask_utils.frPyObjects(segmentation, height, width)))
     if not isinstance(segmentation, dict) or "counts" not in segmentation or "size" not in segmentation:
         raise ValueError(f"segmentation must be an RLE dict with 'size' and 'counts', got "
                          f"{str(segmentation)[:80]}")
     size = segmentation["size"]
-    if (not isinstance(size, (list, tuple)) or len(size) != 2 or not all(is_integer(v) for v in size)
-            or (int(size[0]), int(size[1])) != (height, width)):
+    if not (isinstance(size, (list, tuple)) and len(size) == 2 and is_integer(size[0])
+            and is_integer(size[1]) and size[0] == height and size[1] == width):
         raise ValueError(f"segmentation size {size!r} does not match the image's "
                          f"[height, width] = [{height}, {width}]")
     counts = segmentation["counts"]
@@ -61,6 +61,8 @@ def rle_from_segmentation(segmentation: Any, height: int, width: int,
         if total != height * width:
             raise ValueError(f"segmentation RLE counts cover {total} pixels, but the image has "
                              f"height * width = {height * width}")
+        from pycocotools import mask as mask_utils
+
         return _as_bytes(mask_utils.frPyObjects({"size": [height, width], "counts": counts},
                                                 height, width))
     raise ValueError(f"segmentation RLE counts must be a string or a list, got "

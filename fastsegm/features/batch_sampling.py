@@ -85,6 +85,7 @@ def _add_rpn(records, npass: NetworkPass, rpn_out, image_sizes, gt_boxes, indice
                             settings.rpn_pos_iou, settings.rpn_neg_iou, settings.rpn_reg_iou)
         record["rpn.features"] = _store(f_r[chosen.locations], settings, "F_r", sample.source)
         record["rpn.row_image"] = torch.full((chosen.locations.shape[0],), index, dtype=torch.int32)
+        record["rpn.location"] = _index(chosen.locations)
         record["rpn.pos_row"], record["rpn.pos_type"] = _index(chosen.pos_row), _index(chosen.pos_type)
         record["rpn.pos_target"] = chosen.pos_target.cpu()
         record["rpn.neg_row"], record["rpn.neg_type"] = _index(chosen.neg_row), _index(chosen.neg_type)
@@ -107,10 +108,11 @@ def _add_detection(records, npass: NetworkPass, features, proposals, image_sizes
     # F_d only for the RoIs that were sampled: RoIs are independent in the frozen head, so this
     # gives the same vectors as running the head on all proposals, at a fraction of the cost.
     f_d = npass.box_features(features, boxes, image_sizes) if sum(counts) else torch.zeros(0, 0)
-    for record, chosen, f_image, index, sample in zip(records, chosen_all, torch.split(f_d, counts),
-                                                       indices, samples):
+    for record, chosen, f_image, box, index, sample in zip(records, chosen_all, torch.split(f_d, counts),
+                                                            boxes, indices, samples):
         record["detection.features"] = _store(f_image, settings, "F_d", sample.source)
         record["detection.row_image"] = torch.full((f_image.shape[0],), index, dtype=torch.int32)
+        record["detection.box"] = box.cpu()
         record["detection.pos_row"] = _index(chosen.pos_row)
         record["detection.pos_class"] = _index(chosen.pos_class)
         record["detection.pos_target"] = chosen.pos_target.cpu()
@@ -140,6 +142,7 @@ def _add_segmentation(records, npass: NetworkPass, features, image_sizes, gt_box
         record["segmentation.row_image"] = torch.full((picked.shape[0],), index, dtype=torch.int32)
         record["segmentation.class"] = _index(labels[pixels.instance])
         record["segmentation.instance"] = _index(pixels.instance)
+        record["segmentation.pixel"] = _index(pixels.pixel)
         record["segmentation.positive"] = pixels.positive.cpu()
 
 

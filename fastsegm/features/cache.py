@@ -7,7 +7,10 @@ Layout of a cache folder:
   shard_00000.pt ...    `torch.save` of a flat dict name -> tensor (no other objects: it loads
                         with `weights_only=True`)
 
-Tensor names are `<part>.<field>`: parts `image`, `gt`, `rpn`, `detection`, `segmentation`.
+Tensor names are `<part>.<field>`: parts `image` (index, id), `gt` (image, label), `rpn`
+(features, row_image, location, pos_row/type/target, neg_row/type, optional reg_*), `detection`
+(features, row_image, box in the resized frame, pos_row/class/target, neg_row/class, buffer_row),
+`segmentation` (features, row_image, class, instance, pixel = y * s + x, positive).
 A field ending in `_row` holds row indices into the same part's `features`, local to its shard
 (or to its image while one image's record is built); `concat_records` shifts them when it joins
 records, so one function serves shard assembly and cache loading.

@@ -112,8 +112,8 @@ def _config_key(meta: Mapping[str, Any]) -> tuple:
 def cell_name(meta: Mapping[str, Any]) -> str:
     """The cell a run's configuration belongs to (see the module docstring)."""
     suffix = meta["variant"]
-    if suffix is None and meta["shuffle"] is False:
-        suffix = NO_SHUFFLE_VARIANT
+    if meta["shuffle"] is False and suffix in (None, ONE_EPOCH_VARIANT):
+        suffix = NO_SHUFFLE_VARIANT  # the one-epoch run without shuffling is the ablation's other side
     return meta["method"] if suffix is None else f"{meta['method']}@{suffix}"
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from fastsegm.provenance import RunMeta
-from fastsegm.timing import TIMING_COLUMNS, read_timing_csv
+from fastsegm.timing import read_timing_csv
 
 log = logging.getLogger(__name__)
 
@@ -210,6 +210,8 @@ def collect(results_dir: str | Path, run: str | None = None) -> Collected:
         runs_seen = sorted({str(m["meta"]["run"]) for m in metrics})
         metrics = [m for m in metrics if m["meta"]["run"] == run]
         timings = [t for t in timings if t["run"] == run]
+        provenance = [p for p in provenance
+                      if not isinstance(p.get("config"), dict) or p["config"].get("run") in (None, run)]
         if not metrics:
             raise FileNotFoundError(
                 f"no metrics file of run {run!r} under {root}; runs found: {runs_seen or 'none'}")

@@ -86,7 +86,7 @@ def to_latex(table: Table) -> str:
             cells[0] = r"\textbf{" + cells[0] + "}"
         lines.append(" & ".join(cells) + r" \\ \hline")
     lines.append(r"\end{tabular}")
-    caption = latex_escape(table.title)
+    caption = latex_escape(table.title.rstrip(".") + ".")
     if table.notes:
         caption += " " + " ".join(latex_escape(n) for n in table.notes)
     lines += [r"\caption{" + caption + "}", r"\label{tab:" + table.name.replace("_", "-") + "}",

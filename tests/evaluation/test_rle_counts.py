@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pycocotools import mask as mask_utils
 
-from fastsegm.evaluation.rle_counts import decode_counts, first_malformed
+from fastsegm.evaluation.rle_counts import MalformedRLE, decode_counts, foreground_areas
 
 
 def runs_of(mask: np.ndarray) -> list[int]:
@@ -31,7 +31,8 @@ def test_decodes_what_pycocotools_encodes():
     for mask in masks:
         assert decode_counts(encoded(mask)).tolist() == runs_of(mask)
     strings = [encoded(m) for m in masks]
-    assert first_malformed(strings, [m.size for m in masks]) is None
+    areas = foreground_areas(strings, [m.size for m in masks])
+    assert areas.tolist() == [int(m.sum()) for m in masks]
 
 
 def test_many_strings_across_chunks(monkeypatch):
@@ -41,8 +42,10 @@ def test_many_strings_across_chunks(monkeypatch):
     rng = np.random.default_rng(1)
     masks = [rng.random((9, 11)) < 0.5 for _ in range(30)]
     strings = [encoded(m) for m in masks]
-    assert first_malformed(strings, [99] * 30) is None
-    assert first_malformed(strings, [99] * 17 + [98] + [99] * 12)[0] == 17
+    assert foreground_areas(strings, [99] * 30).tolist() == [int(m.sum()) for m in masks]
+    with pytest.raises(MalformedRLE) as failure:
+        foreground_areas(strings, [99] * 17 + [98] + [99] * 12)
+    assert failure.value.index == 17
 
 
 @pytest.mark.parametrize("damage, reason", [
@@ -54,12 +57,13 @@ def test_many_strings_across_chunks(monkeypatch):
 ])
 def test_damaged_strings_are_found(damage, reason):
     good = encoded(np.eye(6)[:, ::-1])
-    index, message = first_malformed([good, damage(good), good], [36, 36, 36])
-    assert index == 1 and reason in message
+    with pytest.raises(MalformedRLE) as failure:
+        foreground_areas([good, damage(good), good], [36, 36, 36])
+    assert failure.value.index == 1 and reason in failure.value.reason
 
 
 def test_negative_run_is_malformed():
     # Runs 3, 2, 3, then "K" = -5 stored as a difference to run 1 (2): a run of -3.
     assert decode_counts(b"323").tolist() == [3, 2, 3]
-    with pytest.raises(ValueError, match="negative run"):
+    with pytest.raises(MalformedRLE, match="negative run"):
         decode_counts(b"323K")

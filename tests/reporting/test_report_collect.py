@@ -34,7 +34,11 @@ def test_collect_finds_metrics_timings_and_provenance_and_skips_the_rest(tmp_pat
 def test_run_filter_keeps_only_that_run_and_names_the_runs_seen(tmp_path):
     metrics_file(tmp_path, META, {"mAP50_segm": 50.0})
     metrics_file(tmp_path, META.replace(run="other"), {"mAP50_segm": 40.0}, name="o.json")
-    assert len(collect(tmp_path, run="t").metrics) == 1
+    (tmp_path / "provenance.json").write_text(json.dumps({"config": {"run": "other"}, "git_revision": "x",
+                                                          "versions": {}}))
+    got = collect(tmp_path, run="t")
+    assert len(got.metrics) == 1 and got.provenance == []
+    assert len(collect(tmp_path, run="other").provenance) == 1
     with pytest.raises(FileNotFoundError, match=r"no metrics file of run 'nope'.*'other', 't'"):
         collect(tmp_path, run="nope")
 

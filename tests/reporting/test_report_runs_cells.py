@@ -129,7 +129,7 @@ def test_baseline_cells_budget_curve_and_ablation_names(tmp_path):
         metrics_file(tmp_path, m, {"mAP50_segm": 90.0})
         for budget, value in ((10.0, 20.0), (60.0, 70.0)):
             metrics_file(tmp_path, m.replace(budget_s=budget), {"mAP50_segm": value})
-        metrics_file(tmp_path, m.replace(shuffle=False), {"mAP50_segm": 30.0})
+        metrics_file(tmp_path, m.replace(shuffle=False, variant="one_epoch"), {"mAP50_segm": 30.0})
     results = build_results(_runs(tmp_path), 2, "")
     cells = results.cells["d"]
     assert set(cells) == {"full", "full@no_shuffle", "full@one_epoch"}

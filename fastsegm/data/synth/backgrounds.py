@@ -103,21 +103,24 @@ def table_background(look: TableLook, width: int, height: int, shift: tuple[floa
     """
     x, y = _grid(width, height)
     cx, cy = width / 2.0, height / 2.0
-    ox, oy = x - cx, (y - cy) / tilt
-    cos, sin = np.cos(-roll), np.sin(-roll)
-    wx = (cos * ox - sin * oy) / zoom - shift[0]
-    wy = (sin * ox + cos * oy) / zoom - shift[1]
-    phases = np.random.default_rng(look.seed).uniform(0, 2 * np.pi, size=3)
-    ga, gc = np.sin(look.grain_angle), np.cos(look.grain_angle)
+    ox, oy = x - np.float32(cx), (y - np.float32(cy)) / np.float32(tilt)
+    # float32 scalars keep the whole field in float32 (numpy scalars would promote it).
+    cos, sin = np.float32(np.cos(-roll) / zoom), np.float32(np.sin(-roll) / zoom)
+    wx = cos * ox - sin * oy - np.float32(shift[0])
+    wy = sin * ox + cos * oy - np.float32(shift[1])
+    phases = np.random.default_rng(look.seed).uniform(0, 2 * np.pi, size=3).astype(np.float32)
+    ga, gc = np.float32(np.sin(look.grain_angle)), np.float32(np.cos(look.grain_angle))
     along, across = gc * wx + ga * wy, -ga * wx + gc * wy
-    wave = look.grain_wave * np.sin(along / (3.1 * look.grain_period) + phases[0])
-    grain = np.sin(2 * np.pi * (across + wave) / look.grain_period + phases[1])
-    streak = np.sin(2 * np.pi * across / (7.3 * look.grain_period) + phases[2])
+    period = np.float32(look.grain_period)
+    wave = np.float32(look.grain_wave) * np.sin(along / (np.float32(3.1) * period) + phases[0])
+    grain = np.sin(np.float32(2 * np.pi) * (across + wave) / period + phases[1])
+    streak = np.sin(np.float32(2 * np.pi) * across / (np.float32(7.3) * period) + phases[2])
     wood = np.asarray(look.wood, dtype=np.float32)
     # Grain stays faint and wavy so the table is not mistaken for a striped object.
-    table = wood * (1.0 + 0.045 * grain + 0.07 * streak)[..., None]
-    wall = np.asarray(look.wall, dtype=np.float32) * (1.0 - 0.15 * (wy + look.horizon) / height)[..., None]
-    return np.where((wy < -look.horizon)[..., None], wall, table).astype(np.float32)
+    table = wood * (1.0 + np.float32(0.045) * grain + np.float32(0.07) * streak)[..., None]
+    horizon = np.float32(look.horizon)
+    wall = np.asarray(look.wall, dtype=np.float32) * (1.0 - np.float32(0.15 / height) * (wy + horizon))[..., None]
+    return np.where((wy < -horizon)[..., None], wall, table).astype(np.float32)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -8,8 +8,10 @@ evaluated on the window of its bounding disc.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
+from PIL import Image, ImageFilter
 
 from fastsegm.data.synth.catalogue import COLOURS, Appearance
 from fastsegm.data.synth.shapes import circumscribed_radius, shape_mask, texture_weight
@@ -35,7 +37,7 @@ class Placement:
 
     def extent(self) -> float:
         """Radius in pixels of a disc around `centre` that contains the whole outline."""
-        stretch = float(np.linalg.norm(self.matrix, ord=2))
+        stretch = float(np.sqrt(np.square(self.matrix).sum()))  # Frobenius >= spectral norm: safe
         return stretch * circumscribed_radius(self.appearance.shape) + 1.0
 
 
@@ -134,35 +136,35 @@ class CameraLook:
     saturation: float = 1.0
 
 
-def _box_blur(image: np.ndarray, radius: int) -> np.ndarray:
-    # Separable box filter with edge replication, via cumulative sums (one pass per axis).
-    size = 2 * radius + 1
-    for axis in (0, 1):
-        pad = [(0, 0)] * image.ndim
-        pad[axis] = (radius + 1, radius)
-        padded = np.pad(image, pad, mode="edge")
-        csum = np.cumsum(padded, axis=axis, dtype=np.float32)
-        n = image.shape[axis]
-        upper = np.take(csum, np.arange(size, size + n), axis=axis)
-        lower = np.take(csum, np.arange(0, n), axis=axis)
-        image = (upper - lower) / size
-    return image
+@functools.lru_cache(maxsize=8)
+def _noise_bank(height: int, width: int) -> np.ndarray:
+    # Unit Gaussian noise twice the image size, drawn once: each image adds a random crop of it.
+    # Drawing fresh normals per image costs more than all of the image's other effects together.
+    bank = np.random.default_rng(20220101).standard_normal(size=(2 * height, 2 * width, 3), dtype=np.float32)
+    bank.flags.writeable = False
+    return bank
 
 
 def finish_image(image: np.ndarray, look: CameraLook, rng: np.random.Generator) -> np.ndarray:
-    """Apply `look` to a float (H, W, 3) image in [0, 255]; returns (H, W, 3) uint8."""
+    """Apply `look` to a float (H, W, 3) image in [0, 255]; returns (H, W, 3) uint8.
+
+    Light (saturation, cast, gain, vignette) first, then the lens blur, then sensor noise.
+    """
     height, width = image.shape[:2]
-    if look.blur:
-        image = _box_blur(image, look.blur)
     if look.saturation != 1.0:
-        grey = image.mean(axis=2, keepdims=True)
-        image = grey + look.saturation * (image - grey)
-    image = image * (np.asarray(look.cast, dtype=np.float32) * look.gain)
+        grey = ((image[..., 0] + image[..., 1] + image[..., 2]) / np.float32(3))[..., None]  # .mean(axis=2) is slow
+        image = grey + np.float32(look.saturation) * (image - grey)
+    image = image * (np.asarray(look.cast, dtype=np.float32) * np.float32(look.gain))
     if look.vignette:
         ys = (np.arange(height, dtype=np.float32) + 0.5) / height - 0.5
         xs = (np.arange(width, dtype=np.float32) + 0.5) / width - 0.5
         radius2 = xs[None, :] ** 2 + ys[:, None] ** 2
-        image = image * (1.0 - look.vignette * radius2 / 0.5)[..., None]
+        image = image * (1.0 - np.float32(look.vignette) * radius2 / 0.5)[..., None]
+    image = np.clip(np.rint(image), 0, 255).astype(np.uint8)
+    if look.blur:
+        image = np.asarray(Image.fromarray(image).filter(ImageFilter.BoxBlur(look.blur)))
     if look.noise:
-        image = image + rng.normal(0.0, look.noise, size=image.shape).astype(np.float32)
-    return np.clip(np.rint(image), 0, 255).astype(np.uint8)
+        top, left = int(rng.integers(0, height + 1)), int(rng.integers(0, width + 1))
+        noise = _noise_bank(height, width)[top:top + height, left:left + width]
+        image = np.clip(np.rint(image + np.float32(look.noise) * noise), 0, 255).astype(np.uint8)
+    return image

@@ -1,0 +1,90 @@
+"""`fastsegm pretrain`: FEATURE-TASK pre-training of a preset (fastsegm.models.pretrain)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "pretrain", help="pre-train a Mask R-CNN preset on a FEATURE-TASK",
+        description="Pre-train a preset (tiny_c4, r50_c4, r50_fpn, or a registered one) with "
+                    "torchvision's Mask R-CNN losses on a dataset split; writes a 'pretrained' model "
+                    "file, with a resumable checkpoint OUT.ckpt while it runs.")
+    parser.add_argument("--preset", default="tiny_c4", help="preset name (default tiny_c4)")
+    parser.add_argument("--dataset", required=True, help="manifest name (e.g. synth_feature) or path")
+    parser.add_argument("--root", required=True, help="dataset folder")
+    parser.add_argument("--split", required=True,
+                        help="split list file (COCO-format datasets: one image file name a line)")
+    parser.add_argument("--val-split", help="optional validation split list: its mean losses are recorded")
+    parser.add_argument("--out", required=True, help="output model file")
+    parser.add_argument("--config", help="YAML file of PretrainConfig fields (and an optional "
+                                         "'preset_options' mapping); the flags below override it")
+    parser.add_argument("--iterations", type=int, help="optimizer steps")
+    parser.add_argument("--epochs", type=float, help="epochs instead of --iterations")
+    parser.add_argument("--batch-size", type=int, help="images per step")
+    parser.add_argument("--lr", type=float, help="AdamW learning rate after the warm-up")
+    parser.add_argument("--seed", type=int, help="seed (initialisation, order, flips, samplers)")
+    parser.add_argument("--weights", help="initial weights: a model file or a torchvision state dict "
+                                          "(r50_fpn: the COCO weights file when offline)")
+    parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
+    parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
+    parser.add_argument("--no-resume", action="store_true", help="ignore an existing OUT.ckpt")
+    parser.set_defaults(func=run_pretrain)
+
+
+def read_config_file(path: str) -> tuple[dict, dict]:
+    """(PretrainConfig fields, preset options) from a YAML file. Raises FileNotFoundError /
+    ValueError naming the file."""
+    from pathlib import Path
+
+    import yaml
+
+    file = Path(path)
+    if not file.is_file():
+        raise FileNotFoundError(f"pretrain config {file} does not exist")
+    try:
+        values = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{file}: not valid YAML: {exc}") from None
+    if not isinstance(values, dict):
+        raise ValueError(f"{file}: expected a mapping of pretrain options, got {type(values).__name__}")
+    options = values.pop("preset_options", None) or {}
+    if not isinstance(options, dict):
+        raise ValueError(f"{file}: preset_options must be a mapping, got {type(options).__name__}")
+    return values, options
+
+
+def run_pretrain(args: argparse.Namespace) -> int:
+    import logging
+
+    import torch
+
+    from fastsegm.data import load_manifest, open_split
+    from fastsegm.models.model_file import load_model_file
+    from fastsegm.models.pretrain import PretrainConfig, losses_summary, pretrain
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    values, preset_options = read_config_file(args.config) if args.config else ({}, {})
+    flags = {"iterations": args.iterations, "epochs": args.epochs, "batch_size": args.batch_size,
+             "lr": args.lr, "seed": args.seed}
+    values.update({k: v for k, v in flags.items() if v is not None})
+    if args.iterations is not None and args.epochs is None:
+        values["epochs"] = None  # an explicit step count wins over epochs from the file
+    config = PretrainConfig.from_mapping(values, args.config or "pretrain flags")
+    manifest = load_manifest(args.dataset)
+    num_classes = max(manifest.classes) + 1
+    progress = not getattr(args, "quiet", False)
+    dataset = open_split(manifest, args.root, args.split, train=True, progress=progress)
+    val = open_split(manifest, args.root, args.val_split, train=False, progress=progress) \
+        if args.val_split else None
+    out = pretrain(args.preset, dataset, num_classes, args.out, config, resume=not args.no_resume,
+                   progress=progress, val_dataset=val, weights_path=args.weights,
+                   preset_options=preset_options, classes=manifest.classes,
+                   dataset_name=manifest.name, device=args.device)
+    metadata = load_model_file(out).metadata
+    logging.getLogger("fastsegm.pretrain").info(
+        "wrote %s: %s, %d steps, %s, %.1f s of training", out, args.preset, metadata["iteration"],
+        losses_summary(metadata["losses"]), metadata["train_seconds"])
+    return 0

@@ -1,0 +1,113 @@
+"""`fastsegm report` end to end, on result files made from the paper's published numbers."""
+
+import json
+
+import pytest
+
+from fastsegm.cli import main
+from fastsegm.reporting.claims import HOLDS, NOT_RUN
+from fastsegm.reporting.published import load_published
+from fastsegm.reporting.report import build_report
+from reporting_fakes import write_published_results
+
+SECTIONS = ("# fastsegm report: run paperfake", "## Summary of the claims", "## Inputs", "## Tables",
+            "## Figures", "## Timings", "## Claims (SPEC.md s11)", "## Provenance")
+
+
+@pytest.fixture(scope="module")
+def paper_report(tmp_path_factory):
+    root = tmp_path_factory.mktemp("e2e")
+    results = write_published_results(root / "results", load_published(), {"ycbv": "ycbv", "ho3d": "ho3d"},
+                                      drop=[("ho3d", "oos", None, 1)])
+    (results / "provenance.json").write_text(json.dumps({
+        "config": {"run": "paperfake", "trials": 3}, "seed": 0, "git_revision": "0123abc",
+        "versions": {"torch": "2.x", "numpy": "1.x"}, "device": "cpu:test", "host": "h",
+        "date": "2024-05-01T00:00:00+00:00"}))
+    report = build_report(results, root / "out", run="paperfake")
+    return report, root
+
+
+def test_report_on_the_papers_numbers_finds_claims_1_to_5_holding(paper_report):
+    report, _ = paper_report
+    status = {(c.dataset, c.claim): c for c in report.claims}
+    for claim_id in ("1", "2", "3", "4", "5"):
+        assert status[("ycbv", claim_id)].status == HOLDS, status[("ycbv", claim_id)].numbers
+    for claim_id in ("1", "2", "3", "4"):
+        assert status[("ho3d", claim_id)].status == HOLDS, status[("ho3d", claim_id)].numbers
+    for dataset in ("ycbv", "ho3d"):
+        six = status[(dataset, "6")]
+        assert [c.status for c in six.checks] == [HOLDS, HOLDS, NOT_RUN]
+        assert status[(dataset, "7")].status == NOT_RUN
+    # Ours' benchmark row is the paper's n_B out of the sweep, with the paper's mean and std.
+    ours = report.measured.cell("ycbv", "ours")
+    assert ours.config["n_B"] == 10
+    assert ours.stat("mAP50_segm").mean == pytest.approx(83.06)
+    assert ours.stat("mAP50_segm").std == pytest.approx(0.92)
+    assert ours.stat("train_time_s").mean == pytest.approx(833.0)
+
+
+def test_report_md_has_every_section_table_figure_and_flag(paper_report):
+    report, root = paper_report
+    text = (root / "out" / "report.md").read_text()
+    for section in SECTIONS:
+        assert section in text, section
+    for table in report.tables:
+        assert f"(tables/{table.name}.csv)" in text and (root / "out" / "tables" / f"{table.name}.tex").exists()
+    names = {t.name for t in report.tables}
+    for stem in ("tab1_benchmark_ycbv", "tab2_benchmark_ho3d", "tab3_rpn_adaptation_ycbv",
+                 "tab4_rpn_adaptation_ho3d", "tab5_ours_vs_serial_ycbv", "tab6_ours_vs_serial_ho3d",
+                 "tabC1_shuffling_ycbv", "tabC2_shuffling_ho3d", "stream_ycbv", "all_methods_ho3d"):
+        assert stem in names
+    assert "![mAPs vs time after acquisition, ycbv](figures/tradeoff_ycbv.png)" in text
+    for ext in ("png", "pdf", "csv"):
+        assert (root / "out" / "figures" / f"tradeoff_ycbv.{ext}").stat().st_size > 0
+    for name in ("phases", "extraction_fps", "time_after_acquisition"):
+        assert (root / "out" / "timings" / f"{name}.csv").exists()
+    assert "ho3d oos (n_B = 15): 2 of 3 (missing trial 1)" in text
+    assert "0123abc" in text and "cpu:test" in text and "trials: 3" in text and "| torch | 2.x |" in text
+    assert "expected trials per configuration: 3 (the run's config (provenance))" in text
+    assert "83.06 ± 0.92" in text and "13m 53s" in text
+    assert (root / "out" / "claims.csv").read_text().count("\n") > 14
+
+
+def test_timings_give_after_acquisition_and_fps(paper_report):
+    _, root = paper_report
+    rows = (root / "out" / "timings" / "time_after_acquisition.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    stream = [dict(zip(header, r.split(","))) for r in rows[1:]]
+    point = next(r for r in stream if r["dataset"] == "ycbv" and r["method"] == "ours" and r["n_B"] == "2")
+    assert float(point["after_acquisition_s_mean"]) == pytest.approx(20.0)
+    assert float(point["train_time_s_mean"]) == pytest.approx(20.0 + 0.6 * 833.0)
+    fps = (root / "out" / "timings" / "extraction_fps.csv").read_text()
+    assert "14.7" in fps
+
+
+def test_cli_report_and_its_errors(paper_report, tmp_path, capsys):
+    _, root = paper_report
+    out = tmp_path / "cli"
+    assert main(["report", "--results", str(root / "results"), "--out", str(out), "--trials", "4",
+                 "--n-B", "ours=2"]) == 0
+    assert "claims:" in capsys.readouterr().out
+    text = (out / "report.md").read_text()
+    assert "expected trials per configuration: 4 (given on the command line)" in text
+    assert "3 of 4 (missing trial 3)" in text
+    assert main(["report", "--results", str(tmp_path / "absent"), "--out", str(out)]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["report", "--results", str(root / "results"), "--out", str(out), "--run", "other"]) == 2
+    assert "no metrics file of run 'other'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["report", "--results", "x", "--out", "y", "--n-B", "ours"])
+
+
+def test_report_of_a_single_run_without_timings_or_curves(tmp_path):
+    from fastsegm.provenance import RunMeta
+    from reporting_fakes import metrics_file
+
+    metrics_file(tmp_path / "results", RunMeta(run="micro", dataset="synth_ycbv", method="ours", trial=0, n_B=3),
+                 {"mAP50_segm": 12.5})
+    report = build_report(tmp_path / "results", tmp_path / "out")
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert {c.status for c in report.claims} == {NOT_RUN}
+    assert "No trade-off curve" in text and "No timing rows." in text
+    assert "No provenance file" in text
+    assert "| **Ours** | this run | 1 | 12.50 ± 0.00 | 12.50 ± 0.00 | 12.50 ± 0.00 | 12.50 ± 0.00 | — | — |" in text

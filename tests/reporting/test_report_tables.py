@@ -1,0 +1,157 @@
+"""Tables from small synthetic result files: right rows and values, missing data, well-formed output."""
+
+import csv
+import io
+import re
+
+import pytest
+
+from fastsegm.provenance import RunMeta
+from fastsegm.reporting.cells import build_results
+from fastsegm.reporting.collect import collect
+from fastsegm.reporting.published import load_published, published_results
+from fastsegm.reporting.render import Table, latex_escape, to_csv, to_latex, to_markdown, write_table
+from fastsegm.reporting.runs import join_runs
+from fastsegm.reporting.tables import paper_tables, row_label, stream_table
+from fastsegm.timing import timing_row, write_timing_csv
+from reporting_fakes import metrics_file
+
+PUBLISHED = load_published()
+PAPER = published_results(PUBLISHED)
+
+
+def check_markdown(text: str) -> None:
+    """Every table block: a header, a separator of the same width, rows of the same width."""
+    lines = [line for line in text.splitlines() if line.startswith("|")]
+    assert lines, "no table"
+    width = None
+    for i, line in enumerate(lines):
+        cells = re.split(r"(?<!\\)\|", line)[1:-1]
+        if re.fullmatch(r"\|(---\|)+", line):
+            assert len(cells) == width and i > 0
+            continue
+        if width is None:
+            width = len(cells)
+        assert len(cells) == width, line
+
+
+def check_latex(text: str) -> None:
+    """Balanced braces, matched environments, one & fewer than columns on every row."""
+    unescaped = re.sub(r"\\[{}]", "", text)
+    depth = 0
+    for ch in unescaped:
+        depth += {"{": 1, "}": -1}.get(ch, 0)
+        assert depth >= 0
+    assert depth == 0
+    stack = []
+    for kind, env in re.findall(r"\\(begin|end)\{(\w+\*?)\}", text):
+        if kind == "begin":
+            stack.append(env)
+        else:
+            assert stack.pop() == env
+    assert not stack
+    spec = re.search(r"\\begin\{tabular\}\{([^}]*)\}", text).group(1)
+    n_columns = spec.count("c") + spec.count("l")
+    body = text.split(r"\begin{tabular}", 1)[1].split(r"\end{tabular}", 1)[0]
+    rows = [r for r in body.split("\\\\") if "&" in r]
+    assert rows
+    for row in rows:
+        assert len(re.findall(r"(?<!\\)&", row)) == n_columns - 1, row
+    assert re.search(r"(?<!\\)[_%#]", body) is None, "unescaped special character"
+
+
+def _results(tmp_path, trials=3, skip=()):
+    base = RunMeta(run="t", dataset="synth_ycbv", seed=0, shuffle=True)
+    rows = []
+    values = {"full": 90.0, "output_layers": 80.0, "ours": 82.0}
+    for trial in range(trials):
+        for method, segm in values.items():
+            if (method, trial) in skip:
+                continue
+            meta = base.replace(method=method, trial=trial, n_B=10 if method == "ours" else None)
+            metrics_file(tmp_path, meta, {"mAP50_segm": segm + trial, "mAP50_bbox": segm - 1,
+                                          "mAP70_bbox": segm - 10, "mAP70_segm": segm - 20})
+            rows.append(timing_row(meta, "finetune" if method != "ours" else "rpn", 100.0 * (trial + 1)))
+    write_timing_csv(tmp_path / "t.csv", rows)
+    got = collect(tmp_path)
+    return build_results(join_runs(got.metrics, got.timings), trials, "test")
+
+
+def _table(tables, name):
+    return next(t for t in tables if t.name == name)
+
+
+def test_benchmark_table_rows_and_values(tmp_path):
+    tables = paper_tables(_results(tmp_path), PAPER, PUBLISHED)
+    tab1 = _table(tables, "tab1_benchmark_synth_ycbv")
+    assert [(r["row"], r["source"]) for r in tab1.records] == [
+        ("full", "this run"), ("full", "paper"), ("output_layers", "this run"), ("output_layers", "paper"),
+        ("ours", "this run"), ("ours", "paper")]
+    ours = tab1.records[4]
+    assert ours["mAP50_segm_mean"] == pytest.approx(83.0)
+    assert ours["mAP50_segm_std"] == pytest.approx((2 / 3) ** 0.5)
+    assert ours["mAP50_bbox_mean"] == pytest.approx(81.0) and ours["mAP50_bbox_std"] == 0.0
+    assert ours["train_time_s_mean"] == pytest.approx(200.0) and ours["train_time_hms"] == "3m 20s"
+    assert ours["trials"] == 3 and ours["missing_trials"] == ""
+    assert tab1.records[5]["mAP50_segm_mean"] == 83.06 and tab1.records[5]["dataset"] == "ycbv"
+    assert tab1.rows[4][:4] == ["Ours", "this run", "3", "81.00 ± 0.00"]
+    assert tab1.rows[4][-2:] == ["3m 20s", "200.0 ± 81.6"]
+    assert any("YCB-Video (real data; this run: synth_ycbv)" in n for n in tab1.notes)
+    assert any("population std (ddof = 0)" in n for n in tab1.notes)
+    # The run has no HO-3D counterpart: Tab. II is written for ho3d with '—' in every measured row.
+    tab2 = _table(tables, "tab2_benchmark_ho3d")
+    assert all(r[2:] == ["—"] * 7 for r, rec in zip(tab2.rows, tab2.records) if rec["source"] == "this run")
+    assert tab2.records[1]["mAP50_segm_mean"] == 90.70
+    # O-OS was not run: its row shows '—' but the paper's value beside it.
+    tab3 = _table(tables, "tab3_rpn_adaptation_synth_ycbv")
+    oos = [r for r, rec in zip(tab3.rows, tab3.records) if rec["row"] == "oos"]
+    assert oos[0][2:] == ["—"] * 7 and oos[1][4] == "74.44 ± 0.11"
+
+
+def test_missing_trial_is_flagged_in_the_table(tmp_path):
+    tables = paper_tables(_results(tmp_path, skip={("output_layers", 1)}), PAPER, PUBLISHED)
+    tab1 = _table(tables, "tab1_benchmark_synth_ycbv")
+    row = tab1.rows[2]
+    assert row[0] == "Mask R-CNN (output layers)" and row[2] == "2 of 3 (missing trial 1)"
+    assert row[4] == "81.00 ± 1.00"  # trials 0 and 2 only
+    assert tab1.records[2]["missing_trials"] == "1"
+    assert any("2 of 3 (missing trial 1)" in n for n in tab1.notes)
+
+
+def test_shuffling_table_rows_and_labels(tmp_path):
+    tab = _table(paper_tables(_results(tmp_path), PAPER, PUBLISHED), "tabC1_shuffling_synth_ycbv")
+    labels = [r[0] for r, rec in zip(tab.rows, tab.records) if rec["source"] == "this run"]
+    assert labels == ["1 epoch: Mask R-CNN (full)", "1 epoch: Mask R-CNN (output layers)",
+                      "1 epoch, no shuffling: Mask R-CNN (full)", "1 epoch, no shuffling: Mask R-CNN (output layers)",
+                      "Ours", "Ours (no Stage-2 shuffle)"]
+    # No one-epoch run: the benchmark run stands in, and the table says so.
+    assert tab.records[0]["mAP50_segm_mean"] == pytest.approx(91.0)
+    assert "stands in" in tab.records[0]["note"]
+    assert tab.records[1 * 2 + 2]["source"] == "this run" and tab.rows[4][2:] == ["—"] * 7
+
+
+def test_rendered_files_are_well_formed(tmp_path):
+    results = _results(tmp_path / "r")
+    tables = paper_tables(results, PAPER, PUBLISHED) + [stream_table("synth_ycbv", results, PAPER, PUBLISHED)]
+    for table in tables:
+        paths = write_table(table, tmp_path / "out")
+        check_markdown(paths["md"].read_text())
+        check_latex(paths["tex"].read_text())
+        records = list(csv.DictReader(io.StringIO(paths["csv"].read_text())))
+        assert len(records) == len(table.records)
+
+
+def test_latex_escapes_and_table_shape_errors():
+    assert latex_escape("a_b 50% #1 & {x} ± —") == r"a\_b 50\% \#1 \& \{x\} $\pm$ ---"
+    with pytest.raises(ValueError, match="row 0 has 1 cells, expected 2"):
+        Table("t", "T", ["a", "b"], [["x"]], [])
+    table = Table("t_x", "Title_1", ["A", "B|C"], [["x|y", "1 ± 2"]], [{"a": 1}], ["note_1"], {0})
+    check_markdown(to_markdown(table))
+    check_latex(to_latex(table))
+    assert to_csv(table) == "a\n1\n"
+
+
+def test_row_labels():
+    assert row_label("full@no_shuffle") == "1 epoch, no shuffling: Mask R-CNN (full)"
+    assert row_label("ours@no_shuffle") == "Ours (no Stage-2 shuffle)"
+    assert row_label("mine") == "mine"
