@@ -78,18 +78,17 @@ def _fit_regressor(item: ClassifierData, normalizer: Any, on_normalized: bool, p
 
 
 def _json_stats(stats: Any) -> dict[str, Any]:
-    """Minibootstrap statistics as plain JSON values (tensors and numbers become floats / lists)."""
-    if not isinstance(stats, Mapping):
-        return {"value": stats} if isinstance(stats, (int, float, str, bool)) or stats is None else {}
-    clean: dict[str, Any] = {}
-    for name, value in stats.items():
+    """Minibootstrap statistics (one dict per iteration) as plain JSON values."""
+    def plain(value: Any) -> Any:
         if isinstance(value, torch.Tensor):
-            value = value.tolist()
+            return value.tolist()
+        if isinstance(value, Mapping):
+            return {str(k): plain(v) for k, v in value.items()}
         if isinstance(value, (list, tuple)):
-            value = [float(v) if isinstance(v, float) else v for v in value]
-        if isinstance(value, (int, float, str, bool, list)) or value is None:
-            clean[str(name)] = value
-    return clean
+            return [plain(v) for v in value]
+        return value if isinstance(value, (int, float, str, bool)) or value is None else repr(value)
+
+    return {"iterations": plain(stats)} if isinstance(stats, (list, tuple)) else plain(dict(stats or {}))
 
 
 def _fit_bootstrapped_module(name: str, data: ModuleData, normalizer: Any, module_config: Mapping[str, Any],

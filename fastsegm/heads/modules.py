@@ -13,8 +13,7 @@ from typing import Any, Sequence
 
 import torch
 
-#: Score of a key that has no classifier (SPEC.md s3); the kernels module defines the same value.
-NO_MODEL_SCORE = -2.0
+from fastsegm.kernels.minibootstrap import NO_MODEL_SCORE  # -2: the score of a key without a model
 
 
 def _as_column_scores(scores: torch.Tensor, n: int) -> torch.Tensor:

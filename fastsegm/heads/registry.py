@@ -75,6 +75,19 @@ def make_falkon(config: Mapping[str, Any]) -> Any:
                   options=options or None)
 
 
+@register_classifier("falkon_library")
+def make_library_falkon(config: Mapping[str, Any]) -> Any:
+    """FALKON solved by the `falkon` library (FalkonML/falkon) when installed (ImportError at fit
+    otherwise); same settings and centres as `falkon`; a saved model loads without the library."""
+    from fastsegm.kernels import GaussianKernel, LibraryFalkon
+
+    options = dict(config.get("classifier_options") or {})
+    return LibraryFalkon(GaussianKernel(float(config["sigma"])), penalty=float(config["lambda"]),
+                         M=int(config["M"]), maxiter=int(config["maxiter"]),
+                         center_selection=config["center_selection"], seed=config.get("seed"),
+                         options=options or None)
+
+
 @register_classifier("ridge")
 def make_ridge(config: Mapping[str, Any]) -> RidgeHead:
     """Linear ridge regression on the normalised features, penalty = the module's lambda."""

@@ -1,17 +1,22 @@
 """The data pass of FALKON: G = K_Mn K_nM and R = K_Mn Y, accumulated block by block in float64.
 
 Why G is formed once instead of running CG over K_nM (the `falkon` library's way): each CG
-iteration needs K_Mn (K_nM v), i.e. two passes over the n x M kernel matrix. Storing K_nM costs
-n M words and makes those 2 x maxiter passes memory-bound (8 n M bytes per iteration in float32,
-160 n M bytes for maxiter = 20); recomputing it costs 2 n M d flops per iteration. Forming
-G = K_Mn K_nM costs n M^2 flops with the symmetric product below (2 n M^2 as a plain GEMM) at GEMM
-speed, once; the 20 CG iterations then live in M x M (about 6 M^2 flops each, negligible).
+iteration needs K_Mn (K_nM v), two passes over the n x M kernel matrix. Recomputing K_nM costs
+2 n M d flops per iteration; storing it costs n M words and makes the 2 x maxiter passes
+memory-bound (8 n M bytes per iteration in float32, 160 n M for maxiter = 20). Forming G costs
+2 n M^2 flops once as a plain GEMM, about 1.25 n M^2 with the symmetric product below (4 column
+groups at M = 1000); the 20 CG iterations then live in M x M (about 6 M^2 flops each, negligible).
   * against recomputation, G wins whenever M < 2 x maxiter x d (always, for these features);
-  * against a stored K_nM, G wins when M / R_gemm < 160 / bandwidth, i.e. M < 160 R / B: about
-    2000 for a 2-core AVX-512 CPU (R ~ 190 Gflop/s, B ~ 15 GB/s) and for an H100 (R ~ 50 Tflop/s
-    fp32, B ~ 3 TB/s), beyond the M <= 1000 of SPEC.md s3. It also needs no n x M storage, so the
-    memory cap only bounds the block size, and it accumulates G in float64 as SPEC.md s3 asks
-    (CG then runs in exact float64 arithmetic: lambda = 1e-7 squares float32's conditioning).
+  * against a stored float32 K_nM, G (float64, rate R64) wins when 1.25 M / R64 < 160 / B, i.e.
+    M < 128 R64 / B: about 770 on a 2-core AVX-512 CPU (R64 ~ 90 Gflop/s, B ~ 15 GB/s) and about
+    2800 on an H100 (R64 ~ 67 Tflop/s, B ~ 3 TB/s): a tie at M = 1000 on the CPU, a clear win on
+    the GPU, and the stored variant would do its passes in float32.
+Precision decides it: SPEC.md s3 asks for the M x M products in float64. A float32 GEMM rounds
+K_Mn K_nM by about 1e-7 x ||G|| and breaks its positive semi-definiteness at that level, which is
+above lambda K_MM for lambda <= 1e-5: CG on the preconditioned system then diverges (seen at
+n = 10k, M = 1000). The float32 kernel rows are therefore converted to float64 per block and G is
+a float64 GEMM: it is the exact Gram matrix of the rounded K_nM, so H stays positive definite. G
+also needs no n x M storage, so the memory cap only bounds the block size.
 
 The symmetric product: the M columns are split into groups of about `GROUP_WIDTH` and only the
 blocks on and above the diagonal are multiplied, (s + 1) / (2 s) of the flops of a full GEMM for s
@@ -41,17 +46,12 @@ def column_groups(m: int, width: int = GROUP_WIDTH) -> list[slice]:
 def add_symmetric_product(gram: torch.Tensor, block: torch.Tensor, groups: list[slice]) -> None:
     """gram[upper blocks] += block^T block, upper triangle of groups only (mirror with `symmetrize`).
 
-    Takes: gram (M, M) float64; block (b, M) in the data dtype (the product runs in that dtype over
-    the b rows of the block, the sum over blocks in float64).
+    Takes: gram (M, M) and block (b, M), both float64 (see the module docstring for why).
     """
-    same_dtype = block.dtype == gram.dtype
     for i, rows in enumerate(groups):
-        left = block[:, rows]
+        left = block[:, rows].T
         for cols in groups[i:]:
-            if same_dtype:
-                gram[rows, cols].addmm_(left.T, block[:, cols])
-            else:
-                gram[rows, cols] += left.T @ block[:, cols]
+            gram[rows, cols].addmm_(left, block[:, cols])
 
 
 def symmetrize(gram: torch.Tensor, groups: list[slice]) -> torch.Tensor:
@@ -78,20 +78,22 @@ def nystrom_products(kernel, X: torch.Tensor, centers: torch.Tensor, Y: torch.Te
     # Held for the whole fit: G, K_MM, H, T, A (float64) and the centres.
     fixed = 5 * m * m * 8 + m * d * itemsize + m * k * 8
     converted = X.device != device or X.dtype != dtype
-    row_bytes = (m + (d if converted else 0) + k) * itemsize
+    row_bytes = (m + (d if converted else 0) + k) * itemsize + (m * 8 if dtype != torch.float64 else 0)
     rows = options.block_rows_for(row_bytes, fixed, n)
     gram = torch.zeros(m, m, dtype=torch.float64, device=device)
     cross = torch.zeros(m, k, dtype=torch.float64, device=device)
     groups = column_groups(m)
     bias = kernel.column_bias(centers)
     buffer = torch.empty(rows, m, dtype=dtype, device=device)
+    buffer64 = buffer if dtype == torch.float64 else torch.empty(rows, m, dtype=torch.float64, device=device)
     starts = range(0, n, rows)
     for start in tqdm(starts, total=math.ceil(n / rows), desc="kernel blocks", leave=False,
                       disable=not options.progress):
         stop = min(start + rows, n)
         x_block = X[start:stop].to(device=device, dtype=dtype, non_blocking=True)
         block = kernel.block(x_block, centers, bias, out=buffer[: stop - start])
-        add_symmetric_product(gram, block, groups)
-        y_block = Y[start:stop].to(device=device, dtype=dtype, non_blocking=True)
-        cross += block.T @ y_block
+        block64 = block if dtype == torch.float64 else buffer64[: stop - start].copy_(block)
+        add_symmetric_product(gram, block64, groups)
+        y_block = Y[start:stop].to(device=device, dtype=torch.float64, non_blocking=True)
+        cross.addmm_(block64.T, y_block)
     return symmetrize(gram, groups), cross

@@ -15,8 +15,9 @@ _LAZY = {
     "save_model_file": "fastsegm.models.model_file",
     "load_model_file": "fastsegm.models.model_file",
     "PretrainConfig": "fastsegm.models.pretrain",
-    "pretrain": "fastsegm.models.pretrain",
 }
+# The function `pretrain` is imported from `fastsegm.models.pretrain`: a package attribute of that
+# name is the submodule once it has been imported.
 
 
 def __getattr__(name):

@@ -100,10 +100,15 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
     The test-mode proposal selection is SPEC.md's (pre-NMS 1000, NMS 0.7, post-NMS 300); training
     samples fewer proposals and RoIs than torchvision's defaults because the images hold few objects.
     roi_align: "grid" (`GridRoIAlign`) or "torchvision" (`MultiScaleRoIAlign`, sampling_ratio 1).
-    Raises ValueError for an unknown roi_align.
+    Raises ValueError for an unknown roi_align, or widths GroupNorm (8 groups) cannot split.
     """
     if roi_align not in ("grid", "torchvision"):
         raise ValueError(f"tiny_c4: roi_align must be 'grid' or 'torchvision', got {roi_align!r}")
+    for name, value, multiple in (("width", width, 32), ("head_width", head_width, 8),
+                                  ("bottleneck", bottleneck, 8)):
+        if value < multiple or value % multiple:
+            raise ValueError(f"tiny_c4: {name} must be a positive multiple of {multiple} "
+                             f"(GroupNorm with 8 groups), got {value}")
     backbone = TinyBackbone(width)
     res5 = Res5Block(width, bottleneck, head_width)
     _init_convs(backbone)

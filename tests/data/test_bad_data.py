@@ -213,7 +213,8 @@ def test_validate_reports_every_problem_of_a_bop_folder(tmp_path, writers):
 
 def test_validate_reports_every_problem_of_an_ho3d_folder(tmp_path, writers):
     root = writers.make_ho3d(tmp_path / "ho3d")
-    assert validate_dataset("ho3d", root, progress=False)[:-1] == []  # only the split specs fail
+    clean = [str(p) for p in validate_dataset("ho3d", root, progress=False)]
+    assert len(clean) == 1 and "missing sequences ABF11" in clean[0]  # the fixture is 3 sequences
     for path in (root / "train" / "SM2" / "seg").iterdir():
         path.unlink()
     (root / "train" / "SM2" / "seg").rmdir()

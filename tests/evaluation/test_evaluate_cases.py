@@ -121,3 +121,15 @@ def test_meta_is_stored_with_nulls_where_unknown():
     assert metrics["meta"]["n_B"] is None and set(metrics["meta"]) >= {"run", "dataset", "shuffle"}
     with pytest.raises(ValueError, match="unknown meta fields"):
         run(gt, [], meta={"colour": "red"})
+
+
+def test_more_than_255_instances_load_with_their_mask_areas():
+    # pycocotools' mask.area fails on more than 255 masks under numpy 2; areas come from our decoder.
+    from fastsegm.evaluation.ground_truth import load_ground_truth
+
+    boxes = [(image_id, 1 + k % 3, [k % 7, k % 5, k % 7 + 3 + k % 4, k % 5 + 2])
+             for image_id in range(1, 31) for k in range(10)]
+    truth = load_ground_truth(make_gt(boxes, image_ids=range(1, 31)))
+    assert truth.areas.tolist() == [float((b[2] - b[0]) * (b[3] - b[1])) for _, _, b in boxes]
+    metrics = run(make_gt(boxes, image_ids=range(1, 31)), [det(i, c, b, 0.5) for i, c, b in boxes])
+    assert metrics["num_gt"] == 300 and metrics["mAP70_segm"] == pytest.approx(100.0)

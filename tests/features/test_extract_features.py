@@ -10,7 +10,7 @@ from fastsegm.features.extract import extract_features, negative_quota
 from fastsegm.features.mask_pixels import mask_targets
 from fastsegm.features.network_pass import NetworkPass, frozen
 
-from conftest import ListDataset, build_small_maskrcnn, synthetic_dataset
+from feature_fixtures import ListDataset, build_small_maskrcnn, synthetic_dataset
 
 N_B_MAX, BS, SEED = 3, 10, 1
 QUOTA = 8  # ceil(3 * 10 / 4)

@@ -41,6 +41,11 @@ def _held_out_margin(module, data, key, seed=1):
 @pytest.mark.parametrize("classifier", ["falkon", "ridge"])
 def test_heads_separate_held_out_samples(classifier, training_set):
     config = {name: dict(SMALL_CONFIG[name], classifier=classifier) for name in ("rpn", "detection", "segmentation")}
+    if classifier == "ridge":
+        # On this perfectly separable toy data a linear head scores every negative below -0.9, the
+        # Minibootstrap prunes them all and the last fit sees positives only (a constant): keep them.
+        for name in ("rpn", "detection"):
+            config[name]["easy_threshold"] = -10.0
     modules = fit_online_modules(training_set, config, progress=False)
     assert modules.detection.classifier_name == classifier
     for module, data in ((modules.detection, training_set.detection), (modules.segmentation, training_set.segmentation),

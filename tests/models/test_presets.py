@@ -132,7 +132,7 @@ def test_weights_path_loads_into_another_class_count_and_rejects_other_architect
     assert torch.equal(mine["roi_heads.mask_head.reduce.0.weight"], theirs["roi_heads.mask_head.reduce.0.weight"])
     assert mine["roi_heads.box_predictor.cls_score.weight"].shape[0] == 3
     with pytest.raises(ValueError, match="tiny_state.pth"):
-        build_preset("tiny_c4", 6, weights_path=path, **{**MICRO_OPTIONS, "width": 48})
+        build_preset("tiny_c4", 6, weights_path=path, **{**MICRO_OPTIONS, "width": 64})
     with pytest.raises(FileNotFoundError, match="missing.pth"):
         build_preset("tiny_c4", 6, weights_path=tmp_path / "missing.pth")
     broken = tmp_path / "broken.pth"
@@ -148,6 +148,8 @@ def test_registry_errors_and_team_presets(monkeypatch):
         build_preset("tiny_c4", 3, depth=5)
     with pytest.raises(ValueError, match="num_classes"):
         build_preset("tiny_c4", 1)
+    with pytest.raises(ValueError, match="width must be a positive multiple of 32"):
+        build_preset("tiny_c4", 3, width=48)
     monkeypatch.setattr("fastsegm.models.presets.PRESETS", dict(PRESETS))
     from fastsegm.models import presets
 

@@ -28,9 +28,11 @@ def _colour_cloud(rng: np.random.Generator, x: np.ndarray, y: np.ndarray, scale:
     for _ in range(waves):
         angle = rng.uniform(0, 2 * np.pi)
         freq = rng.uniform(0.5, 2.0) * 2 * np.pi / scale
-        wave = np.sin(freq * (np.cos(angle) * x + np.sin(angle) * y) + rng.uniform(0, 2 * np.pi))
+        # float32 coefficients: numpy float64 scalars would turn the whole field into float64.
+        fx, fy = np.float32(freq * np.cos(angle)), np.float32(freq * np.sin(angle))
+        wave = np.sin(fx * x + fy * y + np.float32(rng.uniform(0, 2 * np.pi)))
         field += wave[..., None] * rng.uniform(-1.0, 1.0, size=3).astype(np.float32)
-    return field * (amplitude / waves)
+    return field * np.float32(amplitude / waves)
 
 
 def feature_background(rng: np.random.Generator, width: int, height: int) -> np.ndarray:
