@@ -5,7 +5,8 @@ ground-truth objects (distinct classes of 21) and 100 detections per image, ever
 full-image mask as compressed RLE. Objects are random ellipse polygons; each object gets a few
 jittered detections of its class (true positives and duplicates), the rest are strays of random
 classes, some on top of objects. Target (issue 4): under 60 s on one core. `evaluate` is timed
-from the JSON files (parsing included), with and without the pycocotools cross-check.
+from the JSON files (parsing included), with and without the pycocotools cross-check; the CSV holds
+wall-clock and process CPU seconds (on a shared machine the CPU time is the one-core figure).
 
     python benchmarks/bench_evaluate.py                      # full size, median of 3
     python benchmarks/bench_evaluate.py --repeats 1 --images 300
@@ -30,7 +31,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-COLUMNS = ("case", "repeat", "seconds", "num_images", "num_gt", "num_detections", "height", "width",
+COLUMNS = ("case", "repeat", "seconds", "cpu_seconds", "num_images", "num_gt", "num_detections", "height", "width",
            "cpu", "python")
 
 
@@ -120,19 +121,22 @@ def main(argv: list[str] | None = None) -> int:
         pred_path.write_text(json.dumps(results))
         del gt, results
         for case, coco in cases:
-            times = []
+            times, cpu_times = [], []
             for repeat in range(args.repeats):
-                tic = time.perf_counter()
+                tic, cpu_tic = time.perf_counter(), time.process_time()
                 metrics = evaluate(gt_path, pred_path, coco=coco, progress=False)
                 times.append(time.perf_counter() - tic)
+                cpu_times.append(time.process_time() - cpu_tic)
                 rows.append({"case": case, "repeat": repeat, "seconds": round(times[-1], 3),
+                             "cpu_seconds": round(cpu_times[-1], 3),
                              "num_images": metrics["num_images"], "num_gt": metrics["num_gt"],
                              "num_detections": metrics["num_detections"], "height": args.height,
                              "width": args.width, "cpu": platform.processor() or platform.machine(),
                              "python": platform.python_version()})
-                print(f"{case} run {repeat}: {times[-1]:.1f} s  "
+                print(f"{case} run {repeat}: {times[-1]:.1f} s wall, {cpu_times[-1]:.1f} s CPU  "
                       f"(mAP50 bbox {metrics['mAP50_bbox']:.1f}, segm {metrics['mAP50_segm']:.1f})")
-            print(f"{case}: median {statistics.median(times):.1f} s over {len(times)} run(s)")
+            print(f"{case}: median {statistics.median(times):.1f} s wall, "
+                  f"{statistics.median(cpu_times):.1f} s CPU over {len(times)} run(s)")
     with atomic_open(args.out, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=COLUMNS)
         writer.writeheader()

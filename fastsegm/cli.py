@@ -18,6 +18,9 @@ COMMAND_MODULES: tuple[str, ...] = (
     "fastsegm.data.synth.commands",
     "fastsegm.models.commands",
     "fastsegm.features.commands",
+    "fastsegm.kernels.commands",
+    "fastsegm.baselines.commands",
+    "fastsegm.predict_commands",
     "fastsegm.evaluation.commands",
     "fastsegm.reporting.commands",
 )

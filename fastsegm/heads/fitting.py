@@ -116,8 +116,8 @@ def _fit_bootstrapped_module(name: str, data: ModuleData, normalizer: Any, modul
             regressors[int(key)] = regressor
     return OnlineModule(name=name, feature_dim=int(data.feature_dim), normalizer=normalizer,
                         classifiers=classifiers, regressors=regressors, regress_on_normalized=on_normalized,
-                        classifier_name=str(module_config["classifier"]), keys=sorted(int(k) for k in data.classifiers),
-                        stats=stats)
+                        classifier_name=str(module_config["classifier"]),
+                        keys=sorted(int(k) for k in data.classifiers), stats=stats)
 
 
 def _fit_segmentation(data: ModuleData, normalizer: Any, module_config: Mapping[str, Any],

@@ -5,47 +5,25 @@ images -> model.transform -> backbone -> proposals (On-line RPN, or the model's 
 -> RoI pooling of the detected boxes + mask head -> F_s -> On-line Segmentation -> sigmoid
 -> model.transform.postprocess (boxes back to the original size, masks pasted as torchvision does)
 -> threshold 0.5.
-The F_d and F_s taps are read with forward hooks; the model's own output layers are never used
-for the result (they may still run when a tap sits inside them).
+F_d and F_s are read at the taps exactly as the feature extraction reads them (the same
+`NetworkPass`); the model's own output layers are never used.
 """
 
 from __future__ import annotations
 
-import contextlib
-from collections import OrderedDict
-from typing import Any, Iterator
+from typing import Any
 
 import torch
 from torch import nn
 
+from fastsegm.features.network_pass import NetworkPass
 from fastsegm.heads.modules import OnlineModules
 from fastsegm.heads.online_detection import (DETECTION_NMS_THRESH, DETECTIONS_PER_IMAGE,
                                              detection_outputs, postprocess_online_detections)
 from fastsegm.heads.online_rpn import (TEST_NMS_THRESH, TEST_POST_NMS_TOP_N, TEST_PRE_NMS_TOP_N,
                                        online_rpn_head, proposal_network)
 from fastsegm.heads.online_segmentation import MASK_THRESHOLD, mask_probabilities
-from fastsegm.models.taps import FeatureTaps, get_submodule
-
-
-@contextlib.contextmanager
-def captured_output(module: nn.Module) -> Iterator[list[torch.Tensor]]:
-    """Collect `module`'s forward outputs while the block runs (a list, filled by a hook)."""
-    outputs: list[torch.Tensor] = []
-    handle = module.register_forward_hook(lambda _m, _i, output: outputs.append(output))
-    try:
-        yield outputs
-    finally:
-        handle.remove()
-
-
-def _tapped_features(tap: nn.Module, tap_path: str, stages: list[nn.Module], x: torch.Tensor) -> torch.Tensor:
-    """Run `stages` on x until the tap module has produced its output; return that output."""
-    with captured_output(tap) as outputs:
-        for stage in stages:
-            x = stage(x)
-            if outputs:
-                return outputs[-1]
-    raise ValueError(f"feature tap {tap_path!r} did not run in the RoI head it belongs to")
+from fastsegm.models.taps import FeatureTaps
 
 
 class OnlinePredictor:
@@ -53,7 +31,8 @@ class OnlinePredictor:
 
     model: the torchvision MaskRCNN the features were extracted from (put in eval mode; not
         otherwise modified: the proposal network is rebuilt around its anchors and RPN conv).
-    taps: its FeatureTaps. modules: the fitted OnlineModules (detection is required).
+    taps: its FeatureTaps. modules: the fitted OnlineModules (detection is required; copied to
+        the model's device).
     use_online_rpn: True (Ours, Serial): proposals from the On-line RPN; False (O-OS): from the
         model's own RPN head. Either way with the test-mode selection (pre-NMS 1000, NMS 0.7,
         post-NMS 300 unless given).
@@ -69,44 +48,28 @@ class OnlinePredictor:
             raise ValueError("the on-line modules have no detection module: nothing to predict with")
         self.model = model.eval()
         self.taps = taps
-        self.modules = modules
+        self.network = NetworkPass(model, taps)
+        self.modules = modules.to(self.network.device)
         self.use_online_rpn = use_online_rpn
         self.nms_thresh = nms_thresh
         self.detections_per_image = detections_per_image
-        head = online_rpn_head(model, taps, modules.rpn) if use_online_rpn else model.rpn.head
+        head = online_rpn_head(model, taps, self.modules.rpn) if use_online_rpn else model.rpn.head
         self.rpn = proposal_network(model, head, pre_nms_top_n, post_nms_top_n, rpn_nms_thresh).eval()
         self.class_ids = sorted(modules.detection.classifiers)
-        self._box_tap = get_submodule(model, taps.box_features)
-        self._mask_tap = get_submodule(model, taps.mask_features)
-
-    def _box_features(self, features: "OrderedDict[str, torch.Tensor]", proposals: list[torch.Tensor],
-                      image_sizes: list[tuple[int, int]]) -> torch.Tensor:
-        heads = self.model.roi_heads
-        pooled = heads.box_roi_pool(features, proposals, image_sizes)
-        f_d = _tapped_features(self._box_tap, self.taps.box_features, [heads.box_head, heads.box_predictor], pooled)
-        return f_d.flatten(1)
-
-    def _mask_features(self, features: "OrderedDict[str, torch.Tensor]", boxes: list[torch.Tensor],
-                       image_sizes: list[tuple[int, int]]) -> torch.Tensor:
-        heads = self.model.roi_heads
-        pooled = heads.mask_roi_pool(features, boxes, image_sizes)
-        return _tapped_features(self._mask_tap, self.taps.mask_features,
-                                [heads.mask_head, heads.mask_predictor], pooled)
 
     def _detect(self, images: list[torch.Tensor]) -> list[dict[str, torch.Tensor]]:
         original_sizes = [(int(img.shape[-2]), int(img.shape[-1])) for img in images]
-        image_list, _ = self.model.transform(images)
-        features = self.model.backbone(image_list.tensors)
-        if isinstance(features, torch.Tensor):
-            features = OrderedDict([("0", features)])
+        image_list, _ = self.model.transform([img.to(self.network.device) for img in images])
+        features = self.network.backbone(image_list)
         proposals, _ = self.rpn(image_list, features)
         sizes = image_list.image_sizes
 
-        f_d = self._box_features(features, proposals, sizes)
+        f_d = self.network.box_features(features, proposals, sizes)
         scores, deltas = detection_outputs(self.modules.detection, f_d, self.class_ids)
         counts = [int(p.shape[0]) for p in proposals]
         results = []
-        for props, img_scores, img_deltas, size in zip(proposals, scores.split(counts), deltas.split(counts), sizes):
+        per_image = zip(proposals, scores.split(counts), deltas.split(counts), sizes)
+        for props, img_scores, img_deltas, size in per_image:
             boxes, det_scores, labels = postprocess_online_detections(
                 props, img_scores, img_deltas, self.class_ids, size, nms_thresh=self.nms_thresh,
                 detections_per_image=self.detections_per_image)
@@ -114,7 +77,7 @@ class OnlinePredictor:
 
         det_boxes = [r["boxes"] for r in results]
         if sum(int(b.shape[0]) for b in det_boxes) > 0:
-            f_s = self._mask_features(features, det_boxes, sizes)
+            f_s = self.network.mask_features(features, det_boxes, sizes)
             probabilities = mask_probabilities(self.modules.segmentation, f_s,
                                                torch.cat([r["labels"] for r in results]))
             for result, probs in zip(results, probabilities.split([int(b.shape[0]) for b in det_boxes])):
@@ -129,9 +92,10 @@ class OnlinePredictor:
         """Predict on a batch of images.
 
         images: list of (3, H, W) float tensors in [0, 1] (as torchvision detection models take).
-        Returns one dict per image: boxes (N, 4) float32 [x1, y1, x2, y2] in original image
-        pixels, scores (N,) raw On-line Detection scores (descending), labels (N,) int64 class
-        ids, masks (N, H, W) uint8 in {0, 1} (pasted probability >= 0.5).
+        Images on any device (moved to the model's). Returns one dict per image, on the CPU:
+        boxes (N, 4) float32 [x1, y1, x2, y2] in original image pixels, scores (N,) raw On-line
+        Detection scores (descending), labels (N,) int64 class ids, masks (N, H, W) uint8 in
+        {0, 1} (pasted probability >= 0.5).
         """
         if not images:
             return []
@@ -146,8 +110,9 @@ class OnlinePredictor:
                 binary = torch.zeros((0, height, width), dtype=torch.uint8, device=masks.device)
             else:
                 binary = (masks[:, 0] >= MASK_THRESHOLD).to(torch.uint8)
-            outputs.append({"boxes": result["boxes"].to(torch.float32), "scores": result["scores"],
-                            "labels": result["labels"], "masks": binary})
+            outputs.append({"boxes": result["boxes"].to("cpu", torch.float32),
+                            "scores": result["scores"].to("cpu", torch.float32),
+                            "labels": result["labels"].to("cpu"), "masks": binary.to("cpu")})
         return outputs
 
 

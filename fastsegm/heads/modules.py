@@ -23,6 +23,13 @@ def _as_column_scores(scores: torch.Tensor, n: int) -> torch.Tensor:
     return scores.reshape(n)
 
 
+def moved_estimator(estimator: Any, device: torch.device | str) -> Any:
+    """The same fitted estimator with its state tensors on `device` (rebuilt via from_state)."""
+    state = {name: value.to(device) if isinstance(value, torch.Tensor) else value
+             for name, value in estimator.state_dict().items()}
+    return type(estimator).from_state(estimator.get_params(), state)
+
+
 @dataclasses.dataclass
 class OnlineModule:
     """One fitted on-line module.
@@ -47,6 +54,13 @@ class OnlineModule:
     classifier_name: str
     keys: list[int]
     stats: dict[int, dict[str, Any]] = dataclasses.field(default_factory=dict)
+
+    def to(self, device: torch.device | str) -> "OnlineModule":
+        """A copy whose normaliser, heads and regressors hold their tensors on `device`."""
+        return dataclasses.replace(
+            self, normalizer=moved_estimator(self.normalizer, device),
+            classifiers={k: moved_estimator(m, device) for k, m in self.classifiers.items()},
+            regressors={k: moved_estimator(r, device) for k, r in self.regressors.items()})
 
     def check_features(self, features: torch.Tensor, where: str) -> None:
         """Raise ValueError unless `features` is (n, feature_dim)."""
@@ -114,6 +128,12 @@ class OnlineModules:
         """The modules that exist, by name, in the order rpn, detection, segmentation."""
         found = {"rpn": self.rpn, "detection": self.detection, "segmentation": self.segmentation}
         return {name: module for name, module in found.items() if module is not None}
+
+    def to(self, device: torch.device | str) -> "OnlineModules":
+        """A copy with every module's tensors on `device` (e.g. the model's GPU for inference)."""
+        moved = {name: module.to(device) for name, module in self.modules().items()}
+        return dataclasses.replace(self, rpn=moved.get("rpn"), detection=moved.get("detection"),
+                                   segmentation=moved.get("segmentation"))
 
     def save(self, path: Any, metadata: dict[str, Any] | None = None) -> None:
         """Write all modules to one model file of kind "kernel_heads" (atomic).

@@ -109,7 +109,8 @@ def check_online_rpn(online_rpn: OnlineModule | None, taps: FeatureTaps) -> None
 
 
 def online_rpn_head(model: nn.Module, taps: FeatureTaps, online_rpn: OnlineModule) -> OnlineRPNHead:
-    """The `OnlineRPNHead` for `model` (reusing its F_r conv), after checking the anchor layout."""
+    """The `OnlineRPNHead` for `model` (reusing its F_r conv), after checking the anchor layout;
+    the module's tensors are copied to the conv's device."""
     check_online_rpn(online_rpn, taps)
     objectness = model.rpn.head if isinstance(model.rpn.head, OnlineRPNHead) else get_submodule(
         model, taps.rpn_objectness)
@@ -117,7 +118,10 @@ def online_rpn_head(model: nn.Module, taps: FeatureTaps, online_rpn: OnlineModul
     if channels is not None and channels != taps.num_anchor_types:
         raise ValueError(f"{taps.rpn_objectness} has {channels} anchor channels, "
                          f"the taps say {taps.num_anchor_types}")
-    return OnlineRPNHead(_original_conv(model, taps), online_rpn, taps.num_anchor_types, taps.num_levels)
+    conv = _original_conv(model, taps)
+    # The heads run where F_r is computed (modules fitted on the CPU serve a GPU model).
+    device = next(iter(conv.parameters()), torch.empty(0)).device
+    return OnlineRPNHead(conv, online_rpn.to(device), taps.num_anchor_types, taps.num_levels)
 
 
 def install_online_rpn(model: nn.Module, taps: FeatureTaps, online_rpn: OnlineModule,

@@ -123,7 +123,8 @@ def _keyed_entries(entry: Mapping[str, Any], field: str, where: str, path: Any) 
     try:
         return {int(k): v for k, v in section.items()}
     except ValueError:
-        raise ValueError(f"{path}: module {where!r} {field} keys must be integers, got {sorted(section)}") from None
+        raise ValueError(f"{path}: module {where!r} {field} keys must be integers, "
+                         f"got {sorted(section)}") from None
 
 
 def _load_module(name: str, entry: Mapping[str, Any], config: Mapping[str, Any],
@@ -182,8 +183,8 @@ def load_online_modules(path: str | os.PathLike, require: tuple[str, ...] = (),
     if missing:
         raise ValueError(f"{path}: module(s) {missing} missing (the file has {sorted(entries)})")
     config = meta.get("config") or {}
-    loaded = {name: _load_module(name, entries[name], config, model_file.tensors, path) if name in entries else None
-              for name in MODULE_NAMES}
+    loaded = {name: _load_module(name, entries[name], config, model_file.tensors, path)
+              if name in entries else None for name in MODULE_NAMES}
     modules = OnlineModules(rpn=loaded["rpn"], detection=loaded["detection"],
                             segmentation=loaded["segmentation"], config=dict(config),
                             metadata=dict(meta.get("metadata") or {}))

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from tiny_heads_setup import SMALL_CONFIG, build_tiny_maskrcnn, make_training_set, network_training_set, sample_images
+from tiny_heads_setup import (SMALL_CONFIG, build_tiny_maskrcnn, make_training_set, network_training_set,
+                              sample_images)
 
 
 @pytest.fixture(scope="session")
@@ -24,5 +25,6 @@ def fitted_modules():
     from fastsegm.heads import fit_online_modules
 
     torch.set_num_threads(1)
-    model, _ = build_tiny_maskrcnn()
-    return fit_online_modules(network_training_set(model, sample_images(seed=1)), SMALL_CONFIG, progress=False)
+    model, taps = build_tiny_maskrcnn()
+    return fit_online_modules(network_training_set(model, taps, sample_images(seed=1)), SMALL_CONFIG,
+                              progress=False)

@@ -40,7 +40,8 @@ def _held_out_margin(module, data, key, seed=1):
 
 @pytest.mark.parametrize("classifier", ["falkon", "ridge"])
 def test_heads_separate_held_out_samples(classifier, training_set):
-    config = {name: dict(SMALL_CONFIG[name], classifier=classifier) for name in ("rpn", "detection", "segmentation")}
+    config = {name: dict(SMALL_CONFIG[name], classifier=classifier)
+              for name in ("rpn", "detection", "segmentation")}
     if classifier == "ridge":
         # On this perfectly separable toy data a linear head scores every negative below -0.9, the
         # Minibootstrap prunes them all and the last fit sees positives only (a constant): keep them.
@@ -48,8 +49,8 @@ def test_heads_separate_held_out_samples(classifier, training_set):
             config[name]["easy_threshold"] = -10.0
     modules = fit_online_modules(training_set, config, progress=False)
     assert modules.detection.classifier_name == classifier
-    for module, data in ((modules.detection, training_set.detection), (modules.segmentation, training_set.segmentation),
-                         (modules.rpn, training_set.rpn)):
+    for module, data in ((modules.detection, training_set.detection), (modules.rpn, training_set.rpn),
+                         (modules.segmentation, training_set.segmentation)):
         for key in sorted(module.classifiers)[:3]:
             positives, negatives = _held_out_margin(module, data, key)
             # Ranking (AUC): far-away negatives score ~0 under a Gaussian kernel, not < 0.

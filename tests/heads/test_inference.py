@@ -80,3 +80,27 @@ def test_bad_inputs(fitted_modules):
         predictor.predict([torch.zeros(1, 8, 8)])
     with pytest.raises(ValueError, match="fitted on 8-d"):
         mask_scores(fitted_modules.segmentation, torch.zeros(1, 5, 2, 2), torch.tensor([1]))
+
+
+def test_modules_moved_to_a_device_predict_the_same(fitted_modules):
+    model, taps = build_tiny_maskrcnn()
+    images = sample_images()
+    reference = OnlinePredictor(model, taps, fitted_modules).predict(images)
+    moved = OnlinePredictor(model, taps, fitted_modules.to("cpu")).predict(images)
+    for first, second in zip(reference, moved):
+        assert all(torch.equal(first[key], second[key]) for key in first)
+
+
+@pytest.mark.cuda
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_gpu_inference_matches_cpu(fitted_modules, monkeypatch):
+    monkeypatch.setattr(torch.backends.cudnn, "allow_tf32", False)  # keep the convs in float32
+    model, taps = build_tiny_maskrcnn()
+    images = sample_images()
+    reference = OnlinePredictor(model, taps, fitted_modules).predict(images)
+    gpu = OnlinePredictor(model.cuda(), taps, fitted_modules.to("cuda")).predict(images)
+    for first, second in zip(reference, gpu):
+        assert second["boxes"].device.type == "cpu" and second["masks"].dtype == torch.uint8
+        assert abs(first["boxes"].shape[0] - second["boxes"].shape[0]) <= 5
+        # Same best detections up to float rounding (NMS may flip near-ties further down).
+        torch.testing.assert_close(second["scores"][:3], first["scores"][:3], atol=1e-3, rtol=1e-3)

@@ -69,7 +69,8 @@ def test_torchvision_proposal_selection_runs_with_test_settings(fitted_modules):
     objectness, flat_deltas = concat_box_prediction_layers(logits, deltas)
     proposals = model.rpn.box_coder.decode(flat_deltas, anchors).view(2, -1, 4)
     per_level = [logits[0][0].numel()]
-    final_boxes, final_scores = model.rpn.filter_proposals(proposals, objectness, image_list.image_sizes, per_level)
+    final_boxes, final_scores = model.rpn.filter_proposals(proposals, objectness, image_list.image_sizes,
+                                                           per_level)
     for expected, got, scores in zip(boxes, final_boxes, final_scores):
         torch.testing.assert_close(got, expected)
         assert torch.all((scores > 0) & (scores < 1))  # ranked through the sigmoid

@@ -10,8 +10,6 @@ from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHe
 from torchvision.models.detection.mask_rcnn import MaskRCNNHeads, MaskRCNNPredictor
 from torchvision.ops import MultiScaleRoIAlign
 
-from collections import OrderedDict
-
 from fastsegm.features.training_set import ClassifierData, ModuleData, TrainingSet
 from fastsegm.models.taps import FeatureTaps
 
@@ -103,22 +101,25 @@ def _module_from_pool(name: str, pool: torch.Tensor, keys_with_positives, keys_w
 
 
 @torch.no_grad()
-def network_training_set(model: MaskRCNN, images: list[torch.Tensor], seed: int = 0) -> TrainingSet:
-    """The key layout of `make_training_set`, with samples drawn from the tiny network's own
-    F_r, F_d, F_s on `images` (random labels): at test time its features are in distribution."""
-    image_list, _ = model.transform(images)
-    backbone = model.backbone(image_list.tensors)
-    features = OrderedDict([("0", backbone)])
-    f_r = model.rpn.head.conv(backbone).permute(0, 2, 3, 1).reshape(-1, C_R)
-    proposals, _ = model.rpn(image_list, features)
-    heads = model.roi_heads
-    f_d = heads.box_head(heads.box_roi_pool(features, proposals, image_list.image_sizes))
-    mask_rois = heads.mask_roi_pool(features, [p[:6] for p in proposals], image_list.image_sizes)
-    predictor = heads.mask_predictor
-    f_s = predictor.relu(predictor.conv5_mask(heads.mask_head(mask_rois)))
-    f_s = f_s.permute(0, 2, 3, 1).reshape(-1, C_S)
+def network_training_set(model: MaskRCNN, taps: FeatureTaps, images: list[torch.Tensor],
+                         seed: int = 0) -> TrainingSet:
+    """The key layout of `make_training_set`, with samples drawn from the network's own F_r, F_d,
+    F_s on `images` (random labels): at test time its features are in distribution."""
+    from fastsegm.features.network_pass import NetworkPass, frozen
+
+    network = NetworkPass(model, taps)
+    with frozen(model):
+        image_list, _ = network.prepare(images, [torch.zeros(0, 4) for _ in images])
+        features = network.backbone(image_list)
+        rpn = network.rpn(image_list, features, with_proposals=True)
+        f_r = torch.cat([level.permute(0, 2, 3, 1).reshape(-1, level.shape[1]) for level in rpn.f_r])
+        f_d = network.box_features(features, rpn.proposals, image_list.image_sizes)
+        f_s = network.mask_features(features, [p[:6] for p in rpn.proposals], image_list.image_sizes)
+    f_s = f_s.permute(0, 2, 3, 1).reshape(-1, f_s.shape[1])
+    anchor_types = taps.anchor_types_total
     return TrainingSet(
-        rpn=_module_from_pool("rpn", f_r, range(12), (12,), n_pos=8, batch_size=20, seed=seed),
+        rpn=_module_from_pool("rpn", f_r, range(anchor_types - 3), (anchor_types - 3,), n_pos=8,
+                              batch_size=20, seed=seed),
         detection=_module_from_pool("detection", f_d, (1, 2), (3,), seed=seed + 1),
         segmentation=_module_from_pool("segmentation", f_s, (1, 2), (), n_pos=200, n_batches=1,
                                        batch_size=300, regression=False, seed=seed + 2),

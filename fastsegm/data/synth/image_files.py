@@ -20,5 +20,10 @@ def save_png(path: Path, array: np.ndarray) -> None:
 
 
 def save_jpeg(path: Path, array: np.ndarray) -> None:
-    """Save a uint8 (H, W, 3) array as JPEG (the folder must exist)."""
-    Image.fromarray(array).save(path, format="JPEG", quality=JPEG_QUALITY)
+    """Save a uint8 (H, W, 3) array as JPEG (the folder must exist).
+
+    Chroma is not subsampled (4:4:4): the objects of the small synthetic images are a few tens of
+    pixels across, and 4:2:0 would blur the blue/red edges over a larger share of them than it
+    does on the real 320x240 segmentations.
+    """
+    Image.fromarray(array).save(path, format="JPEG", quality=JPEG_QUALITY, subsampling=0)

@@ -1,0 +1,39 @@
+"""Mask R-CNN baselines (SPEC.md s7): full, output layers, store features; time budgets; stream order.
+
+finetune(baseline, pretrained_path, dataset, out_dir, num_classes, ...) -> FinetuneResult;
+FinetuneConfig / resolve_config (schedule); configure_trainable (freezing); SplitValidator
+(epoch selection); FinetunedPredictor (inference); `fastsegm finetune` on the command line.
+"""
+
+import importlib
+
+# Public names -> defining module, imported on first access (PEP 562) so that importing
+# `fastsegm.baselines.commands` for `fastsegm --help` does not pull in torch.
+_LAZY = {
+    "BASELINES": "fastsegm.baselines.freezing",
+    "TrainableSet": "fastsegm.baselines.freezing",
+    "configure_trainable": "fastsegm.baselines.freezing",
+    "stem_and_first_stage": "fastsegm.baselines.freezing",
+    "FinetuneConfig": "fastsegm.baselines.schedule",
+    "resolve_config": "fastsegm.baselines.schedule",
+    "learning_rate": "fastsegm.baselines.schedule",
+    "epoch_order": "fastsegm.baselines.schedule",
+    "StoredMaps": "fastsegm.baselines.stored_maps",
+    "FinetunedPredictor": "fastsegm.baselines.inference",
+    "SplitValidator": "fastsegm.baselines.validation",
+    "predict_records": "fastsegm.baselines.validation",
+    "FinetuneResult": "fastsegm.baselines.finetune",
+    "build_target_model": "fastsegm.baselines.finetune",
+    "finetune": "fastsegm.baselines.finetune",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = list(_LAZY)

@@ -1,0 +1,293 @@
+"""The Mask R-CNN baselines' training loop: epochs, stream order, time budgets, epoch selection.
+
+The clock (`train_seconds`) runs only around training steps (reading the images, the forward and
+backward pass, the update); validation, checkpoints and budget snapshots happen outside it, as
+SPEC.md s7 and the paper's Train Time ask. `store_features` first runs its stored-map pass, timed
+on its own as phase `store_features`. Without budgets the run trains `epochs` epochs and keeps the
+epoch with the best validation mAP50 segm; with budgets it trains until the clock passes the last
+budget, saving the model as it passes each one. Reproducible and resumable: see run_state.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import time
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import torch
+
+from fastsegm.baselines import outputs
+from fastsegm.baselines.freezing import check_baseline, configure_trainable, set_training_modes
+from fastsegm.baselines.run_state import CHECKPOINT_NAME, RunState, load_checkpoint, save_checkpoint
+from fastsegm.baselines.schedule import (FinetuneConfig, epoch_order, iterations_per_epoch,
+                                         learning_rate, make_optimizer)
+from fastsegm.baselines.stored_maps import StoredMaps
+from fastsegm.baselines.training_step import backbone_maps, head_losses, sampler_seed, transformed_batch
+from fastsegm.baselines.validation import SELECTION_METRIC
+from fastsegm.models.model_file import load_model_file
+from fastsegm.models.presets import build_preset, preset_record
+from fastsegm.models.pretrain_data import training_pair
+from fastsegm.provenance import RunMeta
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class FinetuneResult:
+    """model_path: OUT/model.pt; budget_paths: budget -> file; selected_epoch: the kept epoch (None
+    for a budget run); train_seconds: clock of the kept model; state: the final RunState;
+    step_losses: {step, loss, <component>...} of each step run in this call; trainable: what trained."""
+
+    model_path: Path
+    budget_paths: dict[float, Path]
+    selected_epoch: int | None
+    train_seconds: float
+    state: RunState
+    step_losses: list[dict[str, float]]
+    trainable: Any
+
+
+def build_target_model(pretrained_path: str | os.PathLike, num_classes: int, seed: int):
+    """The pre-trained preset rebuilt for `num_classes` (with background), FEATURE-TASK weights
+    loaded (class-count-dependent output layers left new). Returns (model, taps, preset record).
+    Raises FileNotFoundError / ValueError naming the file."""
+    metadata = load_model_file(pretrained_path, expected_kind="pretrained").metadata
+    record = metadata.get("preset")
+    if not isinstance(record, Mapping) or "name" not in record:
+        raise ValueError(f"{pretrained_path}: metadata has no 'preset' record; cannot rebuild the network")
+    options = dict(record.get("options") or {})
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(int(seed))
+        model, taps = build_preset(record["name"], num_classes, pretrained_path, **options)
+    return model, taps, preset_record(record["name"], num_classes, options)
+
+
+def _device(device: str | torch.device | None) -> torch.device:
+    if device is not None:
+        return torch.device(device)
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def _check_labels(targets: Sequence[dict[str, torch.Tensor]], num_classes: int, where: Any) -> None:
+    for target in targets:
+        labels = target["labels"]
+        if labels.numel() and (int(labels.min()) < 1 or int(labels.max()) >= num_classes):
+            raise ValueError(f"{where}: image {int(target['image_id'])} has labels {labels.tolist()}; "
+                             f"the model has classes 1..{num_classes - 1}")
+
+
+def _step_losses(model, baseline: str, dataset: Any, indices: Sequence[int], store: StoredMaps | None,
+                 num_classes: int, seed: int, step: int, device: torch.device) -> dict[str, torch.Tensor]:
+    if store is not None:
+        image_list, features, targets = store.batch(indices, device)
+    else:
+        pairs = [training_pair(dataset[i], False, device) for i in indices]
+        image_list, targets = transformed_batch(model, [p[0] for p in pairs], [p[1] for p in pairs])
+        features = backbone_maps(model, image_list, trainable=baseline == "full")
+    _check_labels(targets, num_classes, getattr(dataset, "split_file", "training set"))
+    return head_losses(model, image_list, features, targets, sampler_seed(seed, step))
+
+
+def _check_budgets(budgets: Sequence[float] | None) -> list[float]:
+    values = sorted({float(b) for b in budgets or ()})
+    if any(not b > 0 for b in values):
+        raise ValueError(f"time budgets must be > 0 seconds, got {list(budgets)}")
+    return values
+
+
+def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, out_dir: str | os.PathLike,
+             num_classes: int, *, validator: Callable[[torch.nn.Module], Mapping[str, float]] | None = None,
+             config: FinetuneConfig | None = None, budgets: Sequence[float] | None = None,
+             shuffle: bool = True, seed: int = 0, meta: RunMeta | None = None,
+             classes: Mapping[int, str] | None = None, resume: bool = True, progress: bool = True,
+             device: str | torch.device | None = None,
+             store_directory: str | os.PathLike | None = None) -> FinetuneResult:
+    """Fine-tune a pre-trained preset on a TARGET-TASK with one of the baselines.
+
+    baseline: "full", "output_layers" or "store_features" (fastsegm.baselines.freezing).
+    pretrained_path: a "pretrained" model file. dataset: indexable Samples (split order = stream
+    order); num_classes: TARGET classes + background. validator: model -> mAPs (percent), e.g.
+    SplitValidator(val split); without it the last epoch is kept. budgets: seconds of training
+    clock; when given, no epoch selection and training stops at the last one. shuffle: False =
+    stream order. meta: RunMeta of the run (method, seed, shuffle, budget_s are set here).
+    resume: continue from OUT/checkpoint.pt. store_directory: store_features' maps on disk.
+    Writes the files of fastsegm.baselines.outputs. Raises ValueError for bad settings or data
+    (naming them), FileNotFoundError for a missing model file.
+    """
+    from tqdm import tqdm
+
+    from fastsegm import provenance
+
+    check_baseline(baseline)
+    config = config or FinetuneConfig()
+    budgets = _check_budgets(budgets)
+    num_images = len(dataset)
+    if num_images == 0:
+        raise ValueError("finetune: the training dataset is empty")
+    device = _device(device)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    meta = (meta or RunMeta()).replace(method=baseline, seed=int(seed), shuffle=bool(shuffle), budget_s=None)
+
+    model, taps, record = build_target_model(pretrained_path, num_classes, seed)
+    trainable = configure_trainable(model, taps, baseline, seed)
+    model.to(device)
+    optimizer = make_optimizer(model.parameters(), config)
+    per_epoch = iterations_per_epoch(num_images, config.batch_size)
+    warmup = config.warmup_length(per_epoch)
+    total_steps = (config.budget_max_epochs if budgets else config.epochs) * per_epoch
+    identity = {"baseline": baseline, "pretrained": str(pretrained_path), "config": dataclasses.asdict(config),
+                "seed": int(seed), "shuffle": bool(shuffle), "budgets": budgets, "num_classes": int(num_classes),
+                "image_ids": list(getattr(dataset, "image_ids", range(num_images))),
+                "validated": validator is not None}
+    ckpt = out_dir / CHECKPOINT_NAME
+    state, best = RunState(), None
+    if resume and ckpt.exists():
+        state, best = load_checkpoint(ckpt, model, optimizer, identity)
+
+    store = None
+    if baseline == "store_features":
+        began = time.perf_counter()
+        store = StoredMaps(config.store_dtype, store_directory).build(model, dataset, device, progress)
+        _sync(device)
+        if state.store_seconds is None:  # a resumed run keeps the first measurement of the pass
+            state.store_seconds = time.perf_counter() - began
+
+    base_metadata = {"preset": record, "baseline": baseline, "pretrained": str(pretrained_path),
+                     "classes": {str(k): v for k, v in (classes or {}).items()} or None,
+                     "config": dataclasses.asdict(config), "seed": int(seed), "shuffle": bool(shuffle),
+                     "budgets": budgets, "warmup_iterations": warmup, "iterations_per_epoch": per_epoch,
+                     "reinitialised": list(trainable.reinitialised),
+                     "trainable_parameters": len(trainable.trainable)}
+
+    def snapshot(path: Path, run_meta: RunMeta, weights: Any, extra: dict[str, Any]) -> Path:
+        return outputs.save_finetuned(path, weights, {
+            **base_metadata, **extra, "meta": run_meta.to_dict(), "store_seconds": state.store_seconds,
+            "provenance": provenance.collect(base_metadata["config"], int(seed), device)})
+
+    budget_paths = {float(b): outputs.budget_model_path(out_dir, b) for b in budgets}
+    step_losses: list[dict[str, float]] = []
+    orders: dict[int, list[int]] = {}
+    set_training_modes(model, baseline)
+    bar = tqdm(total=budgets[-1] if budgets else total_steps, initial=state.train_seconds if budgets else state.step,
+               desc=f"finetune {baseline}", unit="s" if budgets else "step", disable=not progress)
+    for step in range(state.step, total_steps):
+        if budgets and all(outputs.budget_label(b) in state.budgets_done for b in budgets):
+            break
+        epoch, position = divmod(step, per_epoch)
+        if epoch not in orders:
+            orders = {epoch: epoch_order(num_images, seed, epoch, shuffle)}
+        indices = orders[epoch][position * config.batch_size:(position + 1) * config.batch_size]
+        for group in optimizer.param_groups:
+            group["lr"] = learning_rate(config, step, warmup)
+        _sync(device)
+        began = time.perf_counter()
+        loss_dict = _step_losses(model, baseline, dataset, indices, store, num_classes, seed, step, device)
+        loss = sum(loss_dict.values())
+        if not torch.isfinite(loss):
+            raise ValueError(f"finetune {baseline}: non-finite loss at step {step} "
+                             f"({ {k: float(v) for k, v in loss_dict.items()} }); lower lr ({config.lr})")
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if config.grad_clip_norm is not None:
+            torch.nn.utils.clip_grad_norm_([p for p in model.parameters() if p.requires_grad],
+                                           config.grad_clip_norm)
+        optimizer.step()
+        _sync(device)
+        elapsed = time.perf_counter() - began
+        state.train_seconds += elapsed
+        state.step, state.images_seen = step + 1, state.images_seen + len(indices)
+        state.loss_sum, state.loss_count = state.loss_sum + float(loss), state.loss_count + 1
+        step_losses.append({"step": step, "loss": float(loss), **{k: float(v) for k, v in loss_dict.items()}})
+        bar.update(elapsed if budgets else 1)
+        bar.set_postfix(loss=f"{float(loss):.3f}", refresh=False)
+
+        for budget in budgets:  # snapshots are not timed
+            label = outputs.budget_label(budget)
+            if label not in state.budgets_done and state.train_seconds >= budget:
+                state.budgets_done[label] = {"train_seconds": state.train_seconds, "iteration": state.step,
+                                             "images": state.images_seen}
+                snapshot(budget_paths[budget], meta.replace(budget_s=budget), model,
+                         {"budget_s": budget, "iteration": state.step, "epoch": state.step / per_epoch,
+                          "train_seconds": state.train_seconds, "images_seen": state.images_seen})
+        if position == per_epoch - 1:
+            best = _finish_epoch(model, state, validator if not budgets else None, best, epoch)
+            save_checkpoint(ckpt, model, optimizer, state, identity, best)
+        elif state.step % config.checkpoint_every == 0:
+            save_checkpoint(ckpt, model, optimizer, state, identity, best)
+    bar.close()
+
+    for budget in budgets:
+        label = outputs.budget_label(budget)
+        if label not in state.budgets_done:
+            log.warning("finetune %s: %d epochs ended at %.1f s, before the %s s budget: its file holds "
+                        "the final model", baseline, state.epoch, state.train_seconds, label)
+            state.budgets_done[label] = {"train_seconds": state.train_seconds, "iteration": state.step,
+                                         "images": state.images_seen}
+            snapshot(budget_paths[budget], meta.replace(budget_s=budget), model,
+                     {"budget_s": budget, "iteration": state.step, "epoch": state.step / per_epoch,
+                      "train_seconds": state.train_seconds, "images_seen": state.images_seen})
+    return _write_outputs(out_dir, model, state, best, budgets, budget_paths, meta, snapshot,
+                          step_losses, trainable, num_images, device)
+
+
+def _finish_epoch(model, state: RunState, validator, best, epoch: int):
+    """Record the completed epoch (validation outside the clock); return the best weights so far."""
+    row = {"epoch": epoch + 1, "iteration": state.step, "train_seconds": state.train_seconds,
+           "loss": state.loss_sum / max(state.loss_count, 1)}
+    if validator is not None:
+        scores = dict(validator(model))
+        row.update(scores)
+        score = float(scores[SELECTION_METRIC])
+        if state.best_score is None or score > state.best_score:  # ties keep the earlier epoch
+            state.best_epoch, state.best_score = epoch + 1, score
+            best = {k: v.detach().to("cpu", copy=True) for k, v in model.state_dict().items()}
+        log.info("epoch %d: loss %.3f, validation %s", epoch + 1, row["loss"],
+                 ", ".join(f"{k} {v:.2f}" for k, v in scores.items()))
+    state.epoch_rows.append(row)
+    state.epoch = epoch + 1
+    state.loss_sum, state.loss_count = 0.0, 0
+    return best
+
+
+def _write_outputs(out_dir: Path, model, state: RunState, best, budgets: list[float], budget_paths,
+                   meta: RunMeta, snapshot, step_losses, trainable, num_images: int,
+                   device: torch.device) -> FinetuneResult:
+    from fastsegm.provenance import device_description
+    from fastsegm.timing import write_timing_csv
+
+    device_name = device_description(device)
+    store_images = num_images if state.store_seconds is not None else None
+    rows = []
+    for budget in budgets:
+        done = state.budgets_done[outputs.budget_label(budget)]
+        rows += outputs.timing_rows(meta.replace(budget_s=budget), done["train_seconds"], int(done["images"]),
+                                    state.store_seconds, store_images, device_name)
+    if budgets:  # model.pt is the last budget's model: no second set of rows for it
+        selected, weights, seconds = None, model, state.train_seconds
+        model_meta, iteration = meta.replace(budget_s=budgets[-1]), state.step
+    elif state.best_epoch is not None:
+        selected, weights = state.best_epoch, best
+        seconds = state.epoch_rows[selected - 1]["train_seconds"]
+        model_meta, iteration = meta, state.epoch_rows[selected - 1]["iteration"]
+    else:
+        selected, weights, seconds, model_meta, iteration = state.epoch, model, state.train_seconds, meta, state.step
+    if not budgets:
+        images = selected * num_images if state.best_epoch is not None else state.images_seen
+        rows += outputs.timing_rows(meta, seconds, images, state.store_seconds, store_images, device_name)
+    outputs.write_epochs_csv(out_dir / "epochs.csv", state.epoch_rows, selected)
+    write_timing_csv(out_dir / "timing.csv", rows)
+    model_path = snapshot(out_dir / "model.pt", model_meta, weights, {
+        "epoch": selected, "iteration": iteration, "train_seconds": seconds,
+        "train_seconds_total": state.train_seconds, "epochs": state.epoch_rows,
+        "selection_metric": SELECTION_METRIC if state.best_epoch is not None else None})
+    (out_dir / CHECKPOINT_NAME).unlink(missing_ok=True)
+    return FinetuneResult(model_path, budget_paths, selected, seconds, state, step_losses, trainable)

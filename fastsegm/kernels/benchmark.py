@@ -1,0 +1,181 @@
+"""`fastsegm bench-kernels`: FALKON against scikit-learn's Nystroem + RidgeClassifier and the GEMM floor.
+
+Same run, same data, per (n, d, M): fit time, predict time on 10k points and test accuracy of
+  * falkon: this package's solver (float32 data, uniform centres, maxiter 20);
+  * sklearn: make_pipeline(Nystroem(M), RidgeClassifier(alpha = lambda n)), the same estimator
+    (Nystrom kernel ridge regression with M centres) as a user would assemble it;
+  * floor: what the hardware needs at least, a plain float32 GEMM for K_nM = X C^T and one for
+    K_Mn K_nM (no kernel, no solve); its predict time is the GEMM X_test C^T.
+Timings are the median of `repeats` runs; evaluation is outside the timers. The problem is not
+linearly separable: labels are the sign of a random tanh network of a 10-d latent code, its
+linear part removed, seen through a random isometric embedding in R^d plus a little noise (so a
+Gaussian kernel can learn it while a linear classifier scores ~50 %).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass
+from typing import Iterable
+
+import torch
+
+from fastsegm.kernels.falkon import Falkon
+from fastsegm.kernels.gaussian import GaussianKernel
+
+COLUMNS = ["n", "d", "M", "method", "fit_s", "predict_s", "accuracy", "fit_s_runs", "predict_s_runs",
+           "repeats", "threads", "dtype", "sigma", "penalty", "n_test",
+           "fit_speedup_vs_sklearn", "predict_speedup_vs_sklearn", "fit_over_floor", "accuracy_gap_points"]
+
+FULL_GRID = {"n": (2000, 10000, 50000), "d": (256, 1024), "M": (500, 1000)}
+QUICK_GRID = {"n": (2000,), "d": (256,), "M": (500,)}
+
+
+@dataclass
+class Problem:
+    """Train / test split of the tanh-teacher task (float32 features, labels in {-1, +1})."""
+
+    X_train: torch.Tensor
+    y_train: torch.Tensor
+    X_test: torch.Tensor
+    y_test: torch.Tensor
+
+
+def tanh_teacher_problem(n_train: int, n_test: int, d: int, seed: int, latent: int = 10,
+                         hidden: int = 32, noise: float = 0.05) -> Problem:
+    """The benchmark task (see the module docstring); deterministic in `seed`."""
+    g = torch.Generator().manual_seed(seed)
+    n = n_train + n_test
+    f64 = torch.float64
+    codes = torch.randn(n, latent, generator=g, dtype=f64)
+    embedding = torch.linalg.qr(torch.randn(d, latent, generator=g, dtype=f64))[0].T  # orthonormal rows
+    X = codes @ embedding + noise * torch.randn(n, d, generator=g, dtype=f64)
+    weights = torch.randn(latent, hidden, generator=g, dtype=f64) * (2.0 / math.sqrt(latent))
+    offsets = torch.randn(hidden, generator=g, dtype=f64)
+    readout = torch.randn(hidden, generator=g, dtype=f64)
+    teacher = torch.tanh(codes @ weights + offsets) @ readout
+    design = torch.cat([X, torch.ones(n, 1, dtype=f64)], dim=1)
+    linear = design @ torch.linalg.lstsq(design, teacher.unsqueeze(1)).solution
+    y = torch.where(teacher - linear.squeeze(1) >= 0, 1.0, -1.0)
+    X, y = X.float(), y.float()
+    return Problem(X[:n_train].contiguous(), y[:n_train].contiguous(), X[n_train:].contiguous(),
+                   y[n_train:].contiguous())
+
+
+def _median_time(run, repeats: int) -> tuple[float, list[float], object]:
+    """Median wall time of `run()` over `repeats` calls, the times, and the last result."""
+    times, result = [], None
+    for _ in range(repeats):
+        tic = time.perf_counter()
+        result = run()
+        times.append(time.perf_counter() - tic)
+    return statistics.median(times), times, result
+
+
+def _accuracy(scores, labels: torch.Tensor) -> float:
+    scores = torch.as_tensor(scores).reshape(-1)
+    predicted = torch.where(scores >= 0, 1.0, -1.0)
+    return float((predicted == labels).float().mean())
+
+
+def bench_config(problem: Problem, M: int, sigma: float, penalty: float, repeats: int, seed: int) -> list[dict]:
+    """Rows (falkon, sklearn, floor) for one (n, d, M) on `problem`."""
+    from sklearn.kernel_approximation import Nystroem
+    from sklearn.linear_model import RidgeClassifier
+    from sklearn.pipeline import make_pipeline
+
+    X, y, X_test, y_test = problem.X_train, problem.y_train, problem.X_test, problem.y_test
+    n = X.shape[0]
+    rows = []
+
+    def falkon_fit():
+        return Falkon(GaussianKernel(sigma), penalty, M, seed=seed).fit(X, y)
+
+    fit_s, fit_runs, model = _median_time(falkon_fit, repeats)
+    predict_s, predict_runs, scores = _median_time(lambda: model.predict(X_test), repeats)
+    rows.append({"method": "falkon", "fit_s": fit_s, "predict_s": predict_s, "accuracy": _accuracy(scores, y_test),
+                 "fit_s_runs": fit_runs, "predict_s_runs": predict_runs})
+
+    X_np, y_np, X_test_np = X.numpy(), y.numpy(), X_test.numpy()
+
+    def sklearn_fit():
+        pipeline = make_pipeline(Nystroem(kernel="rbf", gamma=1.0 / (2 * sigma * sigma), n_components=M,
+                                          random_state=seed), RidgeClassifier(alpha=penalty * n))
+        return pipeline.fit(X_np, y_np)
+
+    fit_s, fit_runs, pipeline = _median_time(sklearn_fit, repeats)
+    predict_s, predict_runs, scores = _median_time(lambda: pipeline.decision_function(X_test_np), repeats)
+    rows.append({"method": "sklearn", "fit_s": fit_s, "predict_s": predict_s, "accuracy": _accuracy(scores, y_test),
+                 "fit_s_runs": fit_runs, "predict_s_runs": predict_runs})
+
+    centers = X[torch.randperm(n, generator=torch.Generator().manual_seed(seed))[:M]].contiguous()
+
+    def floor_fit():
+        knm = X @ centers.T
+        return knm.T @ knm
+
+    fit_s, fit_runs, _ = _median_time(floor_fit, repeats)
+    predict_s, predict_runs, _ = _median_time(lambda: X_test @ centers.T, repeats)
+    rows.append({"method": "floor", "fit_s": fit_s, "predict_s": predict_s, "accuracy": float("nan"),
+                 "fit_s_runs": fit_runs, "predict_s_runs": predict_runs})
+
+    ours, theirs, floor = rows
+    ours["fit_speedup_vs_sklearn"] = theirs["fit_s"] / ours["fit_s"]
+    ours["predict_speedup_vs_sklearn"] = theirs["predict_s"] / ours["predict_s"]
+    ours["fit_over_floor"] = ours["fit_s"] / floor["fit_s"]
+    ours["accuracy_gap_points"] = 100.0 * (theirs["accuracy"] - ours["accuracy"])
+    return rows
+
+
+def run_benchmark(grid: dict[str, Iterable[int]], repeats: int = 3, threads: int = 2, n_test: int = 10000,
+                  sigma: float = 2.0, penalty: float = 1e-6, seed: int = 0, progress: bool = True) -> list[dict]:
+    """All rows of the grid (n x d x M), one problem per (n, d) shared by its M values and methods."""
+    from threadpoolctl import threadpool_limits
+    from tqdm.auto import tqdm
+
+    torch.set_num_threads(int(threads))
+    configs = [(n, d, M) for n in grid["n"] for d in grid["d"] for M in grid["M"]]
+    out: list[dict] = []
+    problems: dict[tuple[int, int], Problem] = {}
+    with threadpool_limits(limits=int(threads)):
+        for n, d, M in tqdm(configs, desc="bench-kernels", disable=not progress):
+            if (n, d) not in problems:
+                problems.clear()
+                problems[(n, d)] = tanh_teacher_problem(n, n_test, d, seed)
+            for row in bench_config(problems[(n, d)], M, sigma, penalty, repeats, seed):
+                row.update({"n": n, "d": d, "M": M, "repeats": repeats, "threads": threads, "dtype": "float32",
+                            "sigma": sigma, "penalty": penalty, "n_test": n_test})
+                out.append(row)
+    return out
+
+
+def format_rows(rows: list[dict]) -> list[dict]:
+    """Rows with every COLUMNS key, floats rounded for the CSV, run lists joined by ';'."""
+    formatted = []
+    for row in rows:
+        line = {}
+        for column in COLUMNS:
+            value = row.get(column, "")
+            if isinstance(value, list):
+                value = ";".join(f"{v:.4f}" for v in value)
+            elif isinstance(value, float):
+                value = "" if math.isnan(value) else f"{value:.5g}"
+            line[column] = value
+        formatted.append(line)
+    return formatted
+
+
+def summary_lines(rows: list[dict]) -> list[str]:
+    """Human-readable ratios of the falkon rows (the targets are for n = 50k)."""
+    lines = ["n      d     M     fit_s   sk_fit_s  floor_s  fit_x_sk  pred_x_sk  fit/floor  acc_gap_pts"]
+    by_key = {(r["n"], r["d"], r["M"], r["method"]): r for r in rows}
+    for r in rows:
+        if r["method"] != "falkon":
+            continue
+        sk, fl = by_key[(r["n"], r["d"], r["M"], "sklearn")], by_key[(r["n"], r["d"], r["M"], "floor")]
+        lines.append(f"{r['n']:<6} {r['d']:<5} {r['M']:<5} {r['fit_s']:<7.3f} {sk['fit_s']:<9.3f} {fl['fit_s']:<8.3f} "
+                     f"{r['fit_speedup_vs_sklearn']:<9.2f} {r['predict_speedup_vs_sklearn']:<10.2f} "
+                     f"{r['fit_over_floor']:<10.2f} {r['accuracy_gap_points']:+.2f}")
+    return lines

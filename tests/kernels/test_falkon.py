@@ -1,0 +1,116 @@
+"""FALKON against exact kernel ridge regression, precision, multi-output, memory cap, centres."""
+
+import numpy as np
+import pytest
+import torch
+
+from fastsegm.kernels import Falkon, FalkonOptions, GaussianKernel
+
+
+def _exact_krr_reference(X, y, X_test, sigma, penalty, slow_kernel):
+    """alpha = (K + n lambda I)^-1 y, the minimiser of (1/n)||K a - y||^2 + lambda a^T K a."""
+    n = X.shape[0]
+    K = slow_kernel(X, X, sigma).numpy()
+    alpha = np.linalg.solve(K + n * penalty * np.eye(n), y.numpy())
+    return torch.from_numpy(slow_kernel(X_test, X, sigma).numpy() @ alpha)
+
+
+def _relative(a, b):
+    return float(torch.linalg.norm(a - b) / torch.linalg.norm(b))
+
+
+def test_m_equals_n_is_exact_krr(generator, slow_gaussian_kernel, two_moons_like):
+    n, sigma, penalty = 120, 1.2, 1e-3
+    X, y = two_moons_like(n, 3, generator)
+    X_test, _ = two_moons_like(40, 3, generator)
+    model = Falkon(GaussianKernel(sigma), penalty, M=n, maxiter=50, seed=0).fit(X, y)
+    assert model.centers_.shape == (n, 3)
+    reference = _exact_krr_reference(X, y, X_test, sigma, penalty, slow_gaussian_kernel)
+    assert _relative(model.predict(X_test), reference) < 1e-6
+
+
+def test_m_equals_n_matches_sklearn_kernel_ridge(generator, two_moons_like):
+    from sklearn.kernel_ridge import KernelRidge
+
+    n, sigma, penalty = 200, 0.8, 1e-4
+    X, y = two_moons_like(n, 4, generator)
+    X_test, _ = two_moons_like(50, 4, generator)
+    ours = Falkon(GaussianKernel(sigma), penalty, M=n, maxiter=50, seed=1).fit(X, y).predict(X_test)
+    theirs = KernelRidge(alpha=penalty * n, kernel="rbf", gamma=1 / (2 * sigma ** 2)).fit(X.numpy(), y.numpy())
+    assert _relative(ours, torch.from_numpy(theirs.predict(X_test.numpy()))) < 1e-6
+
+
+def test_m_larger_than_n_uses_all_points(generator, two_moons_like):
+    X, y = two_moons_like(30, 2, generator)
+    model = Falkon(GaussianKernel(1.0), 1e-3, M=1000, seed=0).fit(X, y)
+    assert model.centers_.shape == (30, 2) and model.alpha_.shape == (30, 1)
+
+
+def test_float32_agrees_with_float64_at_smallest_lambda():
+    """lambda = 1e-7 (SPEC.md s6) on features normalised to mean norm 20, sigma = 10."""
+    g = torch.Generator().manual_seed(5)
+    n, d, m = 2000, 64, 300
+    codes = torch.randn(n + 500, 8, generator=g, dtype=torch.float64)
+    X = codes @ torch.randn(8, d, generator=g, dtype=torch.float64)
+    X += 0.3 * torch.randn(n + 500, d, generator=g, dtype=torch.float64)
+    X *= 20 / X.norm(dim=1).mean()
+    y = torch.where(torch.sin(2 * codes[:, 0]) + 0.5 * codes[:, 1] ** 2 - 0.5 > 0, 1.0, -1.0)
+    fit = lambda data, labels: Falkon(GaussianKernel(10.0), 1e-7, m, seed=0).fit(data, labels)
+    p64 = fit(X[:n], y[:n]).predict(X[n:])
+    model32 = fit(X[:n].float(), y[:n].float())
+    p32 = model32.predict(X[n:].float())
+    assert p32.dtype == torch.float32 and model32.alpha_.dtype == torch.float64
+    assert _relative(p32.double(), p64) < 1e-3
+    assert float((torch.sign(p32.double()) == torch.sign(p64)).double().mean()) > 0.999
+    assert float((torch.sign(p64) == y[n:]).double().mean()) > 0.8  # the problem is learnt at all
+
+
+def test_multi_output_equals_separate_fits(generator, two_moons_like):
+    X, y = two_moons_like(300, 3, generator)
+    Y = torch.stack([y, -y, X[:, 2]], dim=1)
+    # lambda large enough for CG to converge: unconverged CG iterates amplify rounding differences.
+    make = lambda: Falkon(GaussianKernel(1.0), 1e-2, M=60, seed=3)
+    joint = make().fit(X, Y)
+    assert joint.predict(X[:7]).shape == (7, 3)
+    for column in range(3):
+        alone = make().fit(X, Y[:, column])
+        assert alone.predict(X[:7]).shape == (7,)
+        torch.testing.assert_close(joint.predict(X)[:, column], alone.predict(X), rtol=1e-9, atol=1e-10)
+
+
+def test_memory_cap_bounds_blocks_without_changing_results(generator, two_moons_like):
+    X, y = two_moons_like(500, 4, generator)
+    free = Falkon(GaussianKernel(1.0), 1e-2, M=50, seed=0).fit(X, y)
+    # 5 M^2 float64 + centres + alpha, then 60 rows of (M + k) float64 values.
+    fixed = 5 * 50 * 50 * 8 + 50 * 4 * 8 + 50 * 8
+    cap = fixed + 60 * (50 + 1) * 8
+    assert FalkonOptions(max_memory_bytes=cap).block_rows_for(51 * 8, fixed, 500) == 60
+    capped = Falkon(GaussianKernel(1.0), 1e-2, M=50, seed=0, options=FalkonOptions(max_memory_bytes=cap)).fit(X, y)
+    torch.testing.assert_close(capped.predict(X), free.predict(X), rtol=1e-9, atol=1e-10)
+    with pytest.raises(ValueError, match="max_memory_bytes=1000 is too small"):
+        Falkon(GaussianKernel(1.0), 1e-4, M=50, options=FalkonOptions(max_memory_bytes=1000)).fit(X, y)
+
+
+def test_balanced_centres_and_fitted_attributes(generator, two_moons_like):
+    X, y = two_moons_like(400, 3, generator)
+    y[:360] = -1.0  # 40 positives or fewer
+    model = Falkon(GaussianKernel(1.0), 1e-4, M=100, center_selection="balanced", seed=0).fit(X, y)
+    chosen = y[model.center_indices_]
+    assert int((chosen > 0).sum()) == min(50, int((y > 0).sum()))
+    assert model.n_features_in_ == 3
+    assert set(model.fit_times_) == {"centers", "kernel_products", "preconditioner", "conjugate_gradient", "total"}
+    assert model.cg_residuals_.shape[0] <= 21
+
+
+def test_seed_makes_fits_reproducible(generator, two_moons_like):
+    X, y = two_moons_like(200, 3, generator)
+    a = Falkon(GaussianKernel(1.0), 1e-4, M=40, seed=9).fit(X, y)
+    b = Falkon(GaussianKernel(1.0), 1e-4, M=40, seed=9).fit(X, y)
+    assert torch.equal(a.centers_, b.centers_) and torch.equal(a.alpha_, b.alpha_)
+
+
+def test_options_dtype_and_empty_predict(generator, two_moons_like):
+    X, y = two_moons_like(100, 3, generator)
+    model = Falkon(GaussianKernel(1.0), 1e-3, M=20, seed=0, options={"dtype": "float32"}).fit(X, y)
+    assert model.centers_.dtype == torch.float32
+    assert model.predict(X[:0]).shape == (0,)

@@ -1,0 +1,44 @@
+import pytest
+import torch
+
+from fastsegm.kernels import GaussianKernel
+from fastsegm.kernels.gaussian import kernel_from_params
+
+
+def test_matches_slow_reference_and_is_blocked(generator, slow_gaussian_kernel):
+    X = torch.randn(37, 5, generator=generator, dtype=torch.float64) * 2
+    Y = torch.randn(11, 5, generator=generator, dtype=torch.float64) * 2
+    kernel = GaussianKernel(1.7)
+    reference = slow_gaussian_kernel(X, Y, 1.7)
+    for block_rows in (1, 4, 100):
+        torch.testing.assert_close(kernel(X, Y, block_rows=block_rows), reference, rtol=1e-12, atol=1e-14)
+
+
+def test_diagonal_is_one_and_values_bounded(generator):
+    X = torch.randn(50, 8, generator=generator) * 30  # large norms: the expansion loses precision
+    K = GaussianKernel(5.0)(X, X)
+    assert float(K.max()) <= 1.0
+    torch.testing.assert_close(K.diagonal(), torch.ones(50), atol=1e-3, rtol=0)
+
+
+def test_float32_close_to_float64(generator):
+    X = torch.randn(40, 16, generator=generator, dtype=torch.float64)
+    kernel = GaussianKernel(3.0)
+    torch.testing.assert_close(kernel(X.float(), X.float()).double(), kernel(X, X), atol=1e-6, rtol=0)
+
+
+def test_bad_inputs():
+    kernel = GaussianKernel(1.0)
+    with pytest.raises(ValueError, match="share dtype"):
+        kernel(torch.zeros(2, 3), torch.zeros(2, 3, dtype=torch.float64))
+    with pytest.raises(ValueError, match=r"\(n, d\) and \(m, d\)"):
+        kernel(torch.zeros(2, 3), torch.zeros(2, 4))
+    with pytest.raises(ValueError, match="sigma must be a positive"):
+        GaussianKernel(0.0)(torch.zeros(2, 3), torch.zeros(2, 3))
+
+
+def test_params_roundtrip():
+    kernel = kernel_from_params(GaussianKernel(2.5).get_params())
+    assert isinstance(kernel, GaussianKernel) and kernel.sigma == 2.5
+    with pytest.raises(ValueError, match="unknown kernel"):
+        kernel_from_params({"name": "laplacian", "sigma": 1.0})
