@@ -19,6 +19,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "fastsegm.models.commands",
     "fastsegm.features.commands",
     "fastsegm.kernels.commands",
+    "fastsegm.protocols.commands",
     "fastsegm.baselines.commands",
     "fastsegm.predict_commands",
     "fastsegm.evaluation.commands",

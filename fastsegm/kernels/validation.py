@@ -56,4 +56,4 @@ def check_targets(Y: object, n_samples: int, where: str, *, check_finite: bool =
         raise ValueError(f"{where}: Y has no columns (shape {tuple(Y.shape)})")
     if check_finite and Y.is_floating_point() and Y.numel() and not bool(torch.isfinite(Y).all()):
         raise ValueError(f"{where}: Y contains NaN or inf values")
-    return Y.reshape(n_samples, -1)
+    return Y.unsqueeze(1) if Y.ndim == 1 else Y

@@ -1,0 +1,110 @@
+"""`fastsegm train` (a protocol over an n_B sweep) and `fastsegm tune` (sigma / lambda on val)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        values = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected positive integers, got {text!r}")
+    return values
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        values = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError(f"expected at least one number, got {text!r}")
+    return values
+
+
+def _add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--protocol", required=True,
+                        help="registered protocol: ours, ours_serial, oos (or a team's own)")
+    parser.add_argument("--model", required=True, help="pre-trained model file (fastsegm pretrain)")
+    parser.add_argument("--dataset", required=True, help="target dataset manifest name (e.g. synth_ycbv)")
+    parser.add_argument("--root", required=True, help="dataset folder")
+    parser.add_argument("--config", action="append", default=[], metavar="YAML",
+                        help="method config (workflow/config/method_*.yaml); repeat to merge, later "
+                             "files win (e.g. the best.yaml of `fastsegm tune`); none: the spec's defaults")
+    parser.add_argument("--seed", type=int, required=True, help="the trial's seed")
+    parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
+    parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    train = subparsers.add_parser(
+        "train", help="train the on-line modules of a protocol over an n_B sweep",
+        description="One trial of a protocol (SPEC.md s6): the feature pass at the largest n_B "
+                    "(re-sampled for the others), the on-line modules per n_B -> OUT/model_nB{n}.pt "
+                    "(kind kernel_heads) and OUT/timing.csv; caches under OUT/cache (reused when complete).")
+    _add_common(train)
+    train.add_argument("--split", required=True, help="training split file (train.txt)")
+    train.add_argument("--trial", type=int, required=True, help="0-based trial index")
+    train.add_argument("--n-b", type=_int_list, metavar="N,N,...",
+                       help="the n_B sweep, e.g. 2,5,10 (default: the config's n_B)")
+    train.add_argument("--out", required=True, help="output folder")
+    train.add_argument("--no-stage2-shuffle", action="store_true",
+                       help="negatives in stream order (the shuffling ablation; RunMeta.variant no_shuffle)")
+    train.add_argument("--run", help="RunMeta.run: the scale name (micro, tiny, paper)")
+    train.add_argument("--cache", help="feature cache folder (default OUT/cache)")
+    train.set_defaults(func=run_train)
+
+    tune = subparsers.add_parser(
+        "tune", help="cross-validate sigma and lambda per module on the validation split",
+        description="Fit on the training features, score VOC07 mAP on the validation split, one module "
+                    "at a time over a sigma x lambda grid; writes OUT/tune.csv and OUT/best.yaml (a method "
+                    "config fragment for `fastsegm train --config`).")
+    _add_common(tune)
+    tune.add_argument("--train-split", required=True, help="training split file")
+    tune.add_argument("--val-split", required=True, help="validation split file")
+    tune.add_argument("--n-b", type=int, help="n_B to tune at (default: the config's benchmark_n_B)")
+    tune.add_argument("--sigma", type=_float_list, required=True, metavar="S,S,...", help="sigma grid")
+    tune.add_argument("--lambda", dest="lambdas", type=_float_list, required=True, metavar="L,L,...",
+                      help="lambda grid")
+    tune.add_argument("--modules", help="comma-separated modules to tune (default: all the protocol fits)")
+    tune.add_argument("--out", required=True, help="output folder")
+    tune.set_defaults(func=run_tune)
+
+
+def _setup(args: argparse.Namespace) -> bool:
+    import os
+
+    import torch
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    return not getattr(args, "quiet", False) and os.environ.get("TQDM_DISABLE") != "1"
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from fastsegm.protocols.train import train_protocol
+
+    progress = _setup(args)
+    paths = train_protocol(args.protocol, args.model, args.dataset, args.root, args.split, args.config or None,
+                           args.trial, args.seed, args.n_b, args.out, shuffle=not args.no_stage2_shuffle,
+                           run=args.run, device=args.device, progress=progress, cache_dir=args.cache)
+    for path in paths:
+        print(path)
+    return 0
+
+
+def run_tune(args: argparse.Namespace) -> int:
+    import json
+
+    from fastsegm.protocols.tune import tune_protocol
+
+    progress = _setup(args)
+    modules = [m.strip() for m in args.modules.split(",") if m.strip()] if args.modules else None
+    result = tune_protocol(args.protocol, args.model, args.dataset, args.root, args.train_split, args.val_split,
+                           args.config or None, args.seed, args.n_b, args.sigma, args.lambdas, args.out,
+                           modules=modules, device=args.device, progress=progress)
+    print(json.dumps(result["best"]))
+    return 0

@@ -1,0 +1,189 @@
+"""`train_protocol`: one trial of a protocol over an n_B sweep -> model files and a timing CSV.
+
+One trial = one seed: the shared feature pass runs once, at the largest n_B of the sweep, with
+that seed (SPEC.md s6); each n_B then re-samples the cache and fits its modules. Ours Serial's
+second pass depends on the On-line RPN fitted at each n_B, so it runs once per n_B.
+
+Outputs in `out_dir`:
+- `model_nB{n}.pt` per n_B: a "kernel_heads" model file (fastsegm.heads) whose metadata holds the
+  RunMeta (`meta`), the resolved protocol settings (`config`), the seed, the protocol and the
+  proposals to use at test (`proposals_at_test`, `use_online_rpn`), the pre-trained model's path
+  (`pretrained_model`, which `fastsegm predict` loads) and sha256 (`pretrained_sha256`), the
+  dataset and split, the passes (cache folders, seconds, bytes per image), the phase seconds,
+  Train Time, time after acquisition, and the provenance record.
+- `timing.csv` (fastsegm.timing columns): a shared pass's row has an empty n_B (it applies to every
+  n_B of the sweep, the report joins it to each); every other row carries its n_B.
+- `cache/`: the feature caches (a complete one is reused when the command runs again).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from fastsegm.protocols.protocol import Protocol
+from fastsegm.protocols.registry import get_protocol
+from fastsegm.provenance import RunMeta
+
+log = logging.getLogger(__name__)
+
+#: RunMeta.variant of the runs without Alg. 1's Stage-2 shuffle (negatives in stream order).
+NO_SHUFFLE_VARIANT = "no_shuffle"
+#: Phases absorbed in data acquisition (the stream setting, Sec. VII).
+ACQUISITION_PHASES = ("extraction", "store_features")
+
+
+def sha256_file(path: str | os.PathLike) -> str:
+    """sha256 of a file's bytes, read in chunks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def model_path(out_dir: str | os.PathLike, n_B: int) -> Path:
+    """Where `train_protocol` writes the model of `n_B`."""
+    return Path(out_dir) / f"model_nB{int(n_B)}.pt"
+
+
+def check_n_B_values(n_B_values: Sequence[int] | None, default: Sequence[int]) -> list[int]:
+    """Sorted distinct positive n_B values (`default` when None). Raises ValueError otherwise."""
+    values = list(default if n_B_values is None else n_B_values)
+    if not values or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in values):
+        raise ValueError(f"n_B values must be positive integers, got {values!r}")
+    return sorted(set(values))
+
+
+def open_training_run(protocol: "str | Protocol", pretrained_path: str | os.PathLike, dataset: str,
+                      root: str | os.PathLike, split_file: str | os.PathLike, config: Any, seed: int,
+                      cache_root: str | os.PathLike, *, shuffle: bool = True, device: Any = None,
+                      progress: bool = True) -> tuple[Any, dict[str, Any]]:
+    """Load the network and the training split, resolve the settings, and build the runner.
+
+    config: method config (file path, mapping, list of them, or None for the spec's defaults).
+    Returns (ProtocolRunner, context) where context holds protocol, settings, pretrained
+    {path, sha256, metadata}, dataset {name, root, split, split_sha256, num_images}, device.
+    Raises FileNotFoundError / ValueError naming the missing or bad file or setting.
+    """
+    import torch
+
+    from fastsegm.data import load_manifest, open_split
+    from fastsegm.models import load_pretrained
+    from fastsegm.protocols.method_config import load_method_config, resolve_protocol_config
+    from fastsegm.protocols.runner import ProtocolRunner
+
+    protocol = get_protocol(protocol)
+    manifest = load_manifest(dataset)
+    settings = resolve_protocol_config(load_method_config(config), manifest.name, protocol.name)
+    for path, what in ((pretrained_path, "pre-trained model file"), (split_file, "split file")):
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"{what} {path} does not exist")
+    device = torch.device(device) if device is not None else torch.device(
+        "cuda" if torch.cuda.is_available() else "cpu")
+    model, taps, pretrained_metadata = load_pretrained(pretrained_path)
+    model.to(device)
+    train_set = open_split(manifest, root, split_file, train=True, progress=progress)
+    if len(train_set) == 0:
+        raise ValueError(f"{split_file}: the training split has no usable image")
+    # The path as given (relative to the working directory, as the workflow runs), so that a
+    # results folder moved with its models stays usable; the checksum pins the file.
+    pretrained = {"path": str(pretrained_path), "sha256": sha256_file(pretrained_path),
+                  "preset": pretrained_metadata.get("preset")}
+    split = {"name": manifest.name, "root": str(root), "split": str(split_file),
+             "split_sha256": sha256_file(split_file), "num_images": len(train_set)}
+    extra = {"dataset": manifest.name, "split_sha256": split["split_sha256"],
+             "pretrained_sha256": pretrained["sha256"]}
+    runner = ProtocolRunner(protocol, model, taps, train_set, sorted(manifest.classes), settings, seed,
+                            cache_root, shuffle=shuffle, device=device, progress=progress, extra_config=extra)
+    context = {"protocol": protocol, "settings": settings, "pretrained": pretrained, "dataset": split,
+               "device": device}
+    return runner, context
+
+
+def _pass_rows(passes: list[Any], meta: RunMeta) -> list[dict[str, Any]]:
+    from fastsegm.timing import timing_row
+
+    return [timing_row(meta.replace(n_B=record.n_B), record.step.phase, record.seconds, record.n_images,
+                       record.device) for record in passes]
+
+
+def _pass_summary(record: Any) -> dict[str, Any]:
+    return {"phase": record.step.phase, "modules": list(record.step.modules),
+            "proposals": record.step.proposals, "cache_dir": str(record.cache_dir), "n_B": record.n_B,
+            "seconds": record.seconds, "n_images": record.n_images,
+            "bytes_per_image": record.bytes_per_image}
+
+
+def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLike, dataset: str,
+                   root: str | os.PathLike, split_file: str | os.PathLike, config: Any, trial: int, seed: int,
+                   n_B_values: Sequence[int] | None, out_dir: str | os.PathLike, shuffle: bool = True,
+                   run: str | None = None, *, device: Any = None, progress: bool = True,
+                   cache_dir: str | os.PathLike | None = None) -> list[Path]:
+    """Train one trial of `protocol` for every n_B of the sweep.
+
+    protocol: a registered name ("ours", "ours_serial", "oos") or a Protocol. pretrained_path:
+    a "pretrained" model file. dataset / root / split_file: manifest name, dataset folder,
+    training list. config: method config (path, mapping, list of them; None = the spec's
+    defaults). trial: 0-based trial index; seed: the trial's seed (sampling, centres).
+    n_B_values: the sweep (None: the config's n_B). out_dir: where model files, timing.csv and
+    (unless `cache_dir` is given) the caches go. shuffle: Stage-2 shuffle; False is the
+    `no_shuffle` variant. run: RunMeta.run (scale name). device: torch device (default CUDA
+    when available). Returns the model paths in n_B order.
+    Raises FileNotFoundError / ValueError for missing or bad inputs.
+    """
+    from fastsegm import provenance
+    from fastsegm.timing import write_timing_csv
+
+    if not isinstance(trial, int) or trial < 0 or not isinstance(seed, int):
+        raise ValueError(f"trial must be an integer >= 0 and seed an integer, got {trial!r}, {seed!r}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runner, context = open_training_run(protocol, pretrained_path, dataset, root, split_file, config, seed,
+                                        cache_dir or out_dir / "cache", shuffle=shuffle, device=device,
+                                        progress=progress)
+    protocol, settings = context["protocol"], context["settings"]
+    n_B_values = check_n_B_values(n_B_values, settings["n_B"])
+    base_meta = RunMeta(run=run, dataset=context["dataset"]["name"], method=protocol.name,
+                        variant=None if shuffle else NO_SHUFFLE_VARIANT, trial=trial, seed=seed, shuffle=bool(shuffle))
+    shared = runner.run_shared(max(n_B_values))
+    rows = _pass_rows(shared, base_meta)
+    for record in shared:
+        log.info("%s %s: %s pass, %d images in %.1f s (%.2f img/s), %.3f MB per image", protocol.name,
+                 base_meta.dataset, record.step.label, record.n_images, record.seconds,
+                 record.n_images / max(record.seconds, 1e-9), record.bytes_per_image / 1e6)
+    paths = []
+    for n_B in n_B_values:
+        meta = base_meta.replace(n_B=n_B)
+        result = runner.run_n_B(n_B)
+        modules = runner.online_modules(result)
+        device_name = provenance.device_description(context["device"])
+        n_rows = _pass_rows(result.passes, meta) + result.timer.rows(meta, device_name)
+        rows.extend(n_rows)
+        phases = {row["phase"]: row["seconds"] for row in _pass_rows(shared, meta) + n_rows}
+        train_time = sum(phases.values())
+        after = sum(s for phase, s in phases.items() if phase not in ACQUISITION_PHASES)
+        metadata = {
+            "meta": meta.to_dict(), "protocol": protocol.name, "steps": protocol.describe_steps(),
+            "proposals_at_test": protocol.test_proposals,
+            "use_online_rpn": protocol.test_proposals == "online",
+            "config": settings, "seed": seed, "trial": trial,
+            "pretrained_model": context["pretrained"]["path"],
+            "pretrained_sha256": context["pretrained"]["sha256"],
+            "pretrained_preset": context["pretrained"]["preset"], "dataset": context["dataset"],
+            "passes": [_pass_summary(r) for r in (*shared, *result.passes)],
+            "phases": phases, "train_time_s": train_time, "after_acquisition_s": after,
+            "cache_read_seconds": result.cache_read_seconds,
+            "provenance": provenance.collect(settings, seed, context["device"]),
+        }
+        path = model_path(out_dir, n_B)
+        modules.save(path, metadata)
+        paths.append(path)
+        log.info("%s %s n_B=%d: Train Time %.1f s (after acquisition %.1f s; %s) -> %s", protocol.name,
+                 meta.dataset, n_B, train_time, after,
+                 ", ".join(f"{k} {v:.1f}" for k, v in phases.items()), path)
+    write_timing_csv(out_dir / "timing.csv", rows)
+    return paths
