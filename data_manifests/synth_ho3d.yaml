@@ -7,27 +7,27 @@ description: synthetic HO-3D-like hand-held sequences, 5 classes; train every 2n
 classes:                 # objLabel of meta/*.pkl -> class name (a subset of synth_ycbv's)
   1: 101_checkered_disc
   2: 102_striped_box
-  3: 103_orange_triangle
-  4: 105_halved_star
+  3: 104_dotted_hexagon
+  4: 106_bordered_box
   5: 107_gridded_capsule
 ho3d:
   train_dir: train
   mask_threshold: 100    # object pixels: blue channel >= 100 after resizing seg to the rgb size
   prefix_classes:        # alphabetic prefix of the sequence name, matched exactly (SB is not SBo)
+    BX: 106_bordered_box
     CD: 101_checkered_disc
+    DH: 104_dotted_hexagon
     GC: 107_gridded_capsule
-    HS: 105_halved_star
-    OT: 103_orange_triangle
     SB: 102_striped_box
     SBo: 102_striped_box
 splits:
-  train:                 # global stride 2: tiny 400 frames -> 200 (CD10 starts with 4 empty frames)
-    sequences: [CD10, CD11, GC10, GC11, HS10, HS11, OT10, OT11, SB10, SBo11]
+  train:                 # global stride 2: tiny 400 frames -> 200 (BX10 starts with 4 empty frames)
+    sequences: [BX10, BX11, CD10, CD11, DH10, DH11, GC10, GC11, SB10, SBo11]
     stride: 2
     drop_empty: true
   test:                  # tiny 400 frames -> 80
-    sequences: [CD14, GC14, HS14, OT14, SB14]
+    sequences: [BX14, CD14, DH14, GC14, SB14]
     stride: 5
   val:                   # tiny 200 frames -> 40; also training sequences, as in the real split
-    sequences: [CD11, GC11, HS11, OT11, SBo11]
+    sequences: [BX11, CD11, DH11, GC11, SBo11]
     stride: 5

@@ -39,14 +39,15 @@ log = logging.getLogger(__name__)
 class FinetuneResult:
     """model_path: OUT/model.pt; budget_paths: budget -> file; selected_epoch: the kept epoch (None
     for a budget run); train_seconds: clock of the kept model; state: the final RunState;
-    step_losses: {step, loss, <component>...} of each step run in this call; trainable: what trained."""
+    step_losses: {step, indices (dataset indices of the batch), loss, <loss component>...} of each
+    step run in this call; trainable: the TrainableSet."""
 
     model_path: Path
     budget_paths: dict[float, Path]
     selected_epoch: int | None
     train_seconds: float
     state: RunState
-    step_losses: list[dict[str, float]]
+    step_losses: list[dict[str, Any]]
     trainable: Any
 
 
@@ -174,7 +175,7 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
             "provenance": provenance.collect(base_metadata["config"], int(seed), device)})
 
     budget_paths = {float(b): outputs.budget_model_path(out_dir, b) for b in budgets}
-    step_losses: list[dict[str, float]] = []
+    step_losses: list[dict[str, Any]] = []
     orders: dict[int, list[int]] = {}
     set_training_modes(model, baseline)
     bar = tqdm(total=budgets[-1] if budgets else total_steps, initial=state.train_seconds if budgets else state.step,
@@ -205,10 +206,12 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
         elapsed = time.perf_counter() - began
         state.train_seconds += elapsed
         state.step, state.images_seen = step + 1, state.images_seen + len(indices)
-        state.loss_sum, state.loss_count = state.loss_sum + float(loss), state.loss_count + 1
-        step_losses.append({"step": step, "loss": float(loss), **{k: float(v) for k, v in loss_dict.items()}})
+        loss_value = loss.detach().item()
+        state.loss_sum, state.loss_count = state.loss_sum + loss_value, state.loss_count + 1
+        step_losses.append({"step": step, "indices": list(indices), "loss": loss_value,
+                            **{k: v.detach().item() for k, v in loss_dict.items()}})
         bar.update(elapsed if budgets else 1)
-        bar.set_postfix(loss=f"{float(loss):.3f}", refresh=False)
+        bar.set_postfix(loss=f"{loss_value:.3f}", refresh=False)
 
         for budget in budgets:  # snapshots are not timed
             label = outputs.budget_label(budget)

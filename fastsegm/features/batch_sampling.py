@@ -73,7 +73,8 @@ def _add_rpn(records, npass: NetworkPass, rpn_out, image_sizes, gt_boxes, indice
     total_types = sum(rpn_out.anchors_per_location)
     if total_types != npass.taps.anchor_types_total:
         raise ValueError(f"feature taps declare {npass.taps.anchor_types_total} anchor types, the "
-                         f"model's anchor generator makes {total_types} ({rpn_out.anchors_per_location} per level)")
+                         f"model's anchor generator makes {total_types} "
+                         f"({rpn_out.anchors_per_location} per level)")
     for i, (record, index, sample) in enumerate(zip(records, indices, samples)):
         anchors = rpn_out.anchors[i]
         if anchors.shape[0] != types.shape[0]:

@@ -157,6 +157,12 @@ class CacheManifest:
         """Total rows of tensor `name` over all shards (0 if absent)."""
         return int(sum(s["rows"].get(name, 0) for s in self.shards))
 
+    def add_timing(self, timer: Any) -> None:
+        """Add the extraction's phase to a `fastsegm.timing.PhaseTimer` (phase, seconds, n_images)."""
+        if not self.timing:
+            raise ValueError(f"feature cache {self.directory} has no timing (extraction incomplete)")
+        timer.add(self.timing["phase"], self.timing["seconds"], self.timing["n_images"])
+
     def to_dict(self) -> dict[str, Any]:
         return {"format": CACHE_FORMAT, "version": CACHE_VERSION, "complete": self.complete,
                 "config": self.config, "classes": self.classes, "timing": self.timing,

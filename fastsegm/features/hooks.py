@@ -34,7 +34,8 @@ class _TapReached(Exception):
         self.output = output
 
 
-def run_to_tap(chain: Sequence[nn.Module], tap: nn.Module, x: torch.Tensor, tap_name: str = "tap") -> torch.Tensor:
+def run_to_tap(chain: Sequence[nn.Module], tap: nn.Module, x: torch.Tensor,
+               tap_name: str = "tap") -> torch.Tensor:
     """Run `x` through `chain` in order and return the output of `tap` (a module inside it).
 
     Raises ValueError when the chain ends without calling `tap` (a tap path outside the chain).

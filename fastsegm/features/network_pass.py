@@ -72,7 +72,8 @@ class NetworkPass:
         self.mask_tap = get_submodule(model, taps.mask_features)
         self.device = next(model.parameters()).device
 
-    def prepare(self, images: list[torch.Tensor], boxes: list[torch.Tensor]) -> tuple[ImageList, list[torch.Tensor]]:
+    def prepare(self, images: list[torch.Tensor],
+                boxes: list[torch.Tensor]) -> tuple[ImageList, list[torch.Tensor]]:
         """images: float (3, H, W) in [0, 1]; boxes: (G, 4) in the original frames.
 
         Returns the transformed `ImageList` (image_sizes = resized, unpadded (h, w)) and the

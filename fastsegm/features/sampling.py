@@ -36,7 +36,7 @@ def random_keys(n: int, generator: torch.Generator, device: torch.device | str =
 def rank_within_groups(groups: torch.Tensor, keys: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Order elements by (group, key) and give each its 0-based rank inside its group.
 
-    groups: (n,) int64 group ids; keys: (n,) sort keys (random for sampling).
+    groups: (n,) int64 non-negative group ids (< 2**40); keys: (n,) float in [0, 1).
     Returns (order, rank): `order` (n,) permutation of 0..n-1 sorted by group then key, and
     `rank` (n,) where rank[i] is the rank of element order[i] inside its group.
     """
@@ -44,8 +44,8 @@ def rank_within_groups(groups: torch.Tensor, keys: torch.Tensor) -> tuple[torch.
     if n == 0:
         empty = torch.zeros(0, dtype=torch.int64, device=groups.device)
         return empty, empty
-    order = torch.argsort(keys)
-    order = order[torch.argsort(groups[order], stable=True)]
+    # One sort on group + key (float64 keeps the key's order inside a group) instead of two.
+    order = torch.argsort(groups.to(torch.float64) + keys.to(torch.float64))
     sorted_groups = groups[order]
     positions = torch.arange(n, device=groups.device)
     is_start = torch.ones(n, dtype=torch.bool, device=groups.device)

@@ -19,8 +19,9 @@ class ClassifierData:
     """The samples of one classifier (an RPN anchor type, or a detection / segmentation class).
 
     positives: (p, d) features of the positives (all of them, uncapped).
-    negative_batches: the n_B Minibootstrap batches, each (<= BS, d); for segmentation one batch
-        holding all sampled negative pixels (no Minibootstrap, SPEC.md s2).
+    negative_batches: the n_B Minibootstrap batches, each (BS, d); fewer, the last one shorter,
+        when the classifier's pool holds fewer than n_B x BS negatives ([] when it has none); for
+        segmentation one batch holding all sampled negative pixels (no Minibootstrap, SPEC.md s2).
     reg_features / reg_targets: (q, d) and (q, 4) for the RLS box regressors (SPEC.md s4 deltas
         to the arg-max GT); None for segmentation.
     """

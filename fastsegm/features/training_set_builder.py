@@ -70,7 +70,7 @@ def _rpn(t, quota, n_B, BS, shuffle, dtype, gen) -> dict[int, ClassifierData]:
     positives = _by_key(t["rpn.pos_type"].long())
     has_reg = "rpn.reg_row" in t
     regression = _by_key(t["rpn.reg_type"].long()) if has_reg else positives
-    reg_rows, reg_targets = (("rpn.reg_row", "rpn.reg_target") if has_reg else ("rpn.pos_row", "rpn.pos_target"))
+    reg_rows, reg_targets = ("rpn.reg_row", "rpn.reg_target") if has_reg else ("rpn.pos_row", "rpn.pos_target")
     empty = torch.zeros(0, dtype=torch.int64)
     out = {}
     for key in sorted(set(negatives) | set(positives) | set(regression)):
@@ -170,7 +170,8 @@ def build_training_set(cache_dir: str | Path, n_B: int, BS: int = 2000, seed: in
         if name == "rpn":
             classifiers = _rpn(tensors, quota, n_B, BS, shuffle, dtype, gen)
         elif name == "detection":
-            classifiers = _detection(tensors, classes, manifest.num_images, quota, n_B, BS, shuffle, dtype, gen)
+            classifiers = _detection(tensors, classes, manifest.num_images, quota, n_B, BS, shuffle,
+                                     dtype, gen)
         else:
             classifiers = _segmentation(tensors, classes, shuffle, dtype, gen)
         dim = int(manifest.tensors[f"{name}.features"]["shape"][-1])

@@ -47,7 +47,7 @@ def tanh_teacher_problem(n_train: int, n_test: int, d: int, seed: int, latent: i
                          hidden: int = 32, noise: float = 0.05) -> Problem:
     """The benchmark task (see the module docstring); deterministic in `seed`."""
     g = torch.Generator().manual_seed(seed)
-    n = n_train + n_test
+    n, latent = n_train + n_test, min(latent, d)
     f64 = torch.float64
     codes = torch.randn(n, latent, generator=g, dtype=f64)
     embedding = torch.linalg.qr(torch.randn(d, latent, generator=g, dtype=f64))[0].T  # orthonormal rows

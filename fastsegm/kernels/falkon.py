@@ -155,14 +155,11 @@ class Falkon:
         scores = torch.empty(n, k, dtype=dtype, device=device)
         if n:
             itemsize = centers.element_size()
-            rows = options.block_rows_for((m + d + k) * itemsize, (m * d + m * k) * itemsize, n)
-            bias = self.kernel.column_bias(centers)
-            buffer = torch.empty(rows, m, dtype=dtype, device=device)
+            rows = options.block_rows_for((m + d + 2 + k) * itemsize, (m * (d + 2) + m * k) * itemsize, n)
+            kernel_rows = self.kernel.blocks(centers, rows)
             for start in range(0, n, rows):
                 stop = min(start + rows, n)
-                x_block = X[start:stop].to(device=device, dtype=dtype, non_blocking=True)
-                block = self.kernel.block(x_block, centers, bias, out=buffer[: stop - start])
-                torch.mm(block, alpha, out=scores[start:stop])
+                torch.mm(kernel_rows(X[start:stop]), alpha, out=scores[start:stop])
         return scores[:, 0] if self.y_ndim_ == 1 else scores
 
     # -------------------------------------------------------- serialisation

@@ -1,4 +1,11 @@
-"""The Gaussian kernel k(x, x') = exp(-||x - x'||^2 / (2 sigma^2)), one GEMM per block of rows."""
+"""The Gaussian kernel k(x, x') = exp(-||x - x'||^2 / (2 sigma^2)), one GEMM per block of rows.
+
+The exponent -gamma ||x - y||^2 (gamma = 1 / (2 sigma^2)) is produced by the GEMM itself, with two
+extra columns: [x, -gamma ||x||^2, 1] . [2 gamma y, 1, -gamma ||y||^2]. A block then costs the GEMM,
+a clamp at 0 (rounding can make a tiny distance negative, and k must stay <= 1) and the exp, which
+can write straight into a float64 buffer: three passes over the block instead of six for
+"GEMM, add row and column norms, clamp, exp, convert".
+"""
 
 from __future__ import annotations
 
@@ -9,12 +16,7 @@ import torch
 
 
 class GaussianKernel:
-    """Gaussian (RBF) kernel with bandwidth `sigma` (SPEC.md s3).
-
-    The squared distance is expanded as ||x||^2 + ||y||^2 - 2 x.y so that each block costs one
-    GEMM plus three in-place element-wise passes; the exponent is clamped at 0 because rounding can
-    make a tiny distance negative (k must stay <= 1).
-    """
+    """Gaussian (RBF) kernel with bandwidth `sigma` (SPEC.md s3)."""
 
     name = "gaussian"
 
@@ -29,32 +31,15 @@ class GaussianKernel:
             raise ValueError(f"GaussianKernel: sigma must be a positive finite number, got {self.sigma!r}")
         return 1.0 / (2.0 * sigma * sigma)
 
-    def column_bias(self, Y: torch.Tensor) -> torch.Tensor:
-        """-gamma ||y||^2 per row of Y (m,): computed once per call, reused by every block."""
-        return (Y * Y).sum(dim=1).mul_(-self.gamma)
-
-    def block(self, X_block: torch.Tensor, Y: torch.Tensor, column_bias: torch.Tensor,
-              out: torch.Tensor | None = None) -> torch.Tensor:
-        """Kernel rows k(X_block, Y).
-
-        Takes: X_block (b, d) and Y (m, d) of one dtype and device; `column_bias` from
-        `column_bias(Y)`; an optional output buffer (b, m) to write into.
-        Returns: (b, m) in X_block's dtype.
-        """
-        gamma = self.gamma
-        if out is None:
-            out = torch.empty(X_block.shape[0], Y.shape[0], dtype=X_block.dtype, device=X_block.device)
-        # out = -gamma ||y||^2 + 2 gamma x.y, then - gamma ||x||^2: the exponent -gamma ||x - y||^2.
-        torch.addmm(column_bias.unsqueeze(0), X_block, Y.T, beta=1.0, alpha=2.0 * gamma, out=out)
-        row_bias = (X_block * X_block).sum(dim=1, keepdim=True).mul_(gamma)
-        out.sub_(row_bias).clamp_(max=0.0).exp_()
-        return out
+    def blocks(self, Y: torch.Tensor, max_rows: int, out_dtype: torch.dtype | None = None) -> "KernelBlocks":
+        """A reusable evaluator of kernel rows k(X_block, Y) for blocks of up to `max_rows` rows."""
+        return KernelBlocks(self, Y, max_rows, out_dtype)
 
     def __call__(self, X: torch.Tensor, Y: torch.Tensor, block_rows: int = 2048) -> torch.Tensor:
         """The full kernel matrix k(X, Y).
 
         Takes: X (n, d), Y (m, d), same dtype and device; `block_rows` rows of X per GEMM (bounds the
-        temporaries to block_rows x d beyond the (n, m) result).
+        temporaries to block_rows x (d + m) beyond the (n, m) result).
         Returns: (n, m) tensor. Raises ValueError for mismatched shapes, dtypes or devices.
         """
         if X.ndim != 2 or Y.ndim != 2 or X.shape[1] != Y.shape[1]:
@@ -64,12 +49,12 @@ class GaussianKernel:
             raise ValueError(
                 f"GaussianKernel: X and Y must share dtype and device, got {X.dtype}/{X.device} and "
                 f"{Y.dtype}/{Y.device}")
-        bias = self.column_bias(Y)
+        step = max(1, min(int(block_rows), X.shape[0]))
+        evaluator = self.blocks(Y, step)
         out = torch.empty(X.shape[0], Y.shape[0], dtype=X.dtype, device=X.device)
-        step = max(1, int(block_rows))
         for start in range(0, X.shape[0], step):
             stop = min(start + step, X.shape[0])
-            self.block(X[start:stop], Y, bias, out=out[start:stop])
+            out[start:stop] = evaluator(X[start:stop])
         return out
 
     def get_params(self) -> dict[str, Any]:
@@ -80,12 +65,48 @@ class GaussianKernel:
         return f"GaussianKernel(sigma={self.sigma!r})"
 
 
+class KernelBlocks:
+    """k(X_block, Y) for a fixed Y, with buffers allocated once.
+
+    Takes: the kernel; Y (m, d) whose dtype and device the GEMM uses; `max_rows` per block;
+    `out_dtype` of the returned rows (default Y's, e.g. float64 for float32 data).
+    Calling it on X_block (b <= max_rows, d), on any device or dtype, returns a (b, m) view of an
+    internal buffer, valid until the next call.
+    """
+
+    def __init__(self, kernel: GaussianKernel, Y: torch.Tensor, max_rows: int,
+                 out_dtype: torch.dtype | None = None) -> None:
+        gamma = kernel.gamma
+        m, d = Y.shape
+        self.d = d
+        self.columns = torch.empty(m, d + 2, dtype=Y.dtype, device=Y.device)
+        torch.mul(Y, 2.0 * gamma, out=self.columns[:, :d])
+        self.columns[:, d] = 1.0
+        self.columns[:, d + 1] = torch.linalg.vector_norm(Y, dim=1).square_().mul_(-gamma)
+        self.gamma = gamma
+        self.rows = torch.empty(max_rows, d + 2, dtype=Y.dtype, device=Y.device)
+        self.rows[:, d + 1] = 1.0
+        self.exponent = torch.empty(max_rows, m, dtype=Y.dtype, device=Y.device)
+        out_dtype = out_dtype or Y.dtype
+        self.out = self.exponent if out_dtype == Y.dtype else torch.empty(max_rows, m, dtype=out_dtype,
+                                                                          device=Y.device)
+
+    def __call__(self, X_block: torch.Tensor) -> torch.Tensor:
+        b, d = X_block.shape[0], self.d
+        rows = self.rows[:b]
+        rows[:, :d].copy_(X_block, non_blocking=True)  # also moves / converts the block
+        torch.linalg.vector_norm(rows[:, :d], dim=1, out=rows[:, d]).square_().mul_(-self.gamma)
+        exponent = torch.mm(rows, self.columns.T, out=self.exponent[:b])
+        exponent.clamp_(max=0.0)
+        return torch.exp(exponent, out=self.out[:b])
+
+
 def kernel_from_params(params: dict[str, Any] | Any) -> GaussianKernel:
     """Rebuild a kernel from `get_params()` output (a kernel object passes through).
 
     Raises ValueError for an unknown kernel name or a missing sigma.
     """
-    if hasattr(params, "block") and hasattr(params, "get_params"):
+    if hasattr(params, "blocks") and hasattr(params, "get_params"):
         return params
     if not isinstance(params, dict) or params.get("name") != GaussianKernel.name:
         raise ValueError(f"unknown kernel description {params!r}; expected {{'name': 'gaussian', 'sigma': ...}}")

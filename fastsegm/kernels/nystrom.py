@@ -75,25 +75,19 @@ def nystrom_products(kernel, X: torch.Tensor, centers: torch.Tensor, Y: torch.Te
     n, d = X.shape
     m, k = centers.shape[0], Y.shape[1]
     itemsize = torch.empty((), dtype=dtype).element_size()
-    # Held for the whole fit: G, K_MM, H, T, A (float64) and the centres.
-    fixed = 5 * m * m * 8 + m * d * itemsize + m * k * 8
-    converted = X.device != device or X.dtype != dtype
-    row_bytes = (m + (d if converted else 0) + k) * itemsize + (m * 8 if dtype != torch.float64 else 0)
+    # Held for the whole fit: G, K_MM, H, T, A (float64), the centres and R.
+    fixed = 5 * m * m * 8 + m * (d + 2) * itemsize + m * k * 8
+    # Per block row: the augmented copy of x, the exponent, the float64 kernel row, the targets.
+    row_bytes = (d + 2 + m) * itemsize + (m + k) * 8
     rows = options.block_rows_for(row_bytes, fixed, n)
     gram = torch.zeros(m, m, dtype=torch.float64, device=device)
     cross = torch.zeros(m, k, dtype=torch.float64, device=device)
     groups = column_groups(m)
-    bias = kernel.column_bias(centers)
-    buffer = torch.empty(rows, m, dtype=dtype, device=device)
-    buffer64 = buffer if dtype == torch.float64 else torch.empty(rows, m, dtype=torch.float64, device=device)
-    starts = range(0, n, rows)
-    for start in tqdm(starts, total=math.ceil(n / rows), desc="kernel blocks", leave=False,
+    kernel_rows = kernel.blocks(centers, rows, out_dtype=torch.float64)
+    for start in tqdm(range(0, n, rows), total=math.ceil(n / rows), desc="kernel blocks", leave=False,
                       disable=not options.progress):
         stop = min(start + rows, n)
-        x_block = X[start:stop].to(device=device, dtype=dtype, non_blocking=True)
-        block = kernel.block(x_block, centers, bias, out=buffer[: stop - start])
-        block64 = block if dtype == torch.float64 else buffer64[: stop - start].copy_(block)
-        add_symmetric_product(gram, block64, groups)
-        y_block = Y[start:stop].to(device=device, dtype=torch.float64, non_blocking=True)
-        cross.addmm_(block64.T, y_block)
+        block = kernel_rows(X[start:stop])  # (b, M) float64
+        add_symmetric_product(gram, block, groups)
+        cross.addmm_(block.T, Y[start:stop].to(device=device, dtype=torch.float64, non_blocking=True))
     return symmetrize(gram, groups), cross

@@ -54,7 +54,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--no-stage2-shuffle", action="store_true",
                        help="negatives in stream order (the shuffling ablation; RunMeta.variant no_shuffle)")
     train.add_argument("--run", help="RunMeta.run: the scale name (micro, tiny, paper)")
-    train.add_argument("--cache", help="feature cache folder (default OUT/cache)")
+    train.add_argument("--cache", help="root of the feature caches (default OUT/cache); a pass's cache is "
+                                        "CACHE/<phase>_<modules> (e.g. extraction_rpn-detection-segmentation, "
+                                        "as `fastsegm extract --out` may have written it)")
     train.set_defaults(func=run_train)
 
     tune = subparsers.add_parser(

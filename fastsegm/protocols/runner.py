@@ -186,7 +186,7 @@ class ProtocolRunner:
                         if memo is not None and keys[name] in memo:
                             fitted[name] = memo[keys[name]]
                         else:
-                            by_source.setdefault(source.cache_dir, []).append(name)
+                            by_source.setdefault(sources[name].cache_dir, []).append(name)
                     for cache_dir, names in by_source.items():
                         source = next(r for r in (*self.shared_passes, *passes) if r.cache_dir == cache_dir)
                         new, seconds = self._fit(names, source, n_B, heads, timer)

@@ -95,8 +95,9 @@ def open_training_run(protocol: "str | Protocol", pretrained_path: str | os.Path
                   "preset": pretrained_metadata.get("preset")}
     split = {"name": manifest.name, "root": str(root), "split": str(split_file),
              "split_sha256": sha256_file(split_file), "num_images": len(train_set)}
-    extra = {"dataset": manifest.name, "split_sha256": split["split_sha256"],
-             "pretrained_sha256": pretrained["sha256"]}
+    # The entries `fastsegm extract` stores too (the network is identified by its fingerprint in
+    # every cache), so a cache made by that command is reused as it is.
+    extra = {"dataset": manifest.name, "split_sha256": split["split_sha256"]}
     runner = ProtocolRunner(protocol, model, taps, train_set, sorted(manifest.classes), settings, seed,
                             cache_root, shuffle=shuffle, device=device, progress=progress, extra_config=extra)
     context = {"protocol": protocol, "settings": settings, "pretrained": pretrained, "dataset": split,
@@ -130,7 +131,10 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
     training list. config: method config (path, mapping, list of them; None = the spec's
     defaults). trial: 0-based trial index; seed: the trial's seed (sampling, centres).
     n_B_values: the sweep (None: the config's n_B). out_dir: where model files, timing.csv and
-    (unless `cache_dir` is given) the caches go. shuffle: Stage-2 shuffle; False is the
+    (unless `cache_dir` is given) the caches go. cache_dir: the caches' root; each pass has its
+    folder in it (`<phase>_<modules>`, e.g. `extraction_rpn-detection-segmentation`; a per-n_B pass
+    adds `_nB{n}_rpn<digest of its On-line RPN>`); a complete cache with the same settings (one
+    written by `fastsegm extract`, say) is reused and its recorded extraction time reported. shuffle: Stage-2 shuffle; False is the
     `no_shuffle` variant. run: RunMeta.run (scale name). device: torch device (default CUDA
     when available). Returns the model paths in n_B order.
     Raises FileNotFoundError / ValueError for missing or bad inputs.

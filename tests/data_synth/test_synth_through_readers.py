@@ -40,7 +40,7 @@ def test_samples_have_consistent_masks_boxes_and_labels(micro_root, split_dir, n
             assert (sample.masks.reshape(len(sample.labels), -1).sum(1) >= 1).all()
         skipped += dataset.skipped_instances
         if name == "synth_ho3d" and split == "train":
-            assert dataset.num_skipped == 1 and len(dataset) == 12  # CD10/0000: object not yet in view
+            assert dataset.num_skipped == 1 and len(dataset) == 12  # BX10/0000: object not yet in view
     if name == "synth_ycbv":
         assert skipped > 0  # the hidden instances of the first scenes
 

@@ -8,7 +8,7 @@ from fastsegm.data.sample import Sample
 from fastsegm.features.cache import load_cache
 from fastsegm.features.extract import extract_features, negative_quota
 from fastsegm.features.mask_pixels import mask_targets
-from fastsegm.features.network_pass import NetworkPass, frozen
+from fastsegm.features.network_pass import NetworkPass, frozen, proposal_settings
 
 from feature_fixtures import ListDataset, build_small_maskrcnn, synthetic_dataset
 
@@ -44,6 +44,11 @@ def test_manifest_records_counts_timing_and_classes(cache32):
     assert manifest.classes == [1, 2, 3]
     assert manifest.timing["phase"] == "extraction" and manifest.timing["n_images"] == 4
     assert manifest.timing["seconds"] > 0
+    from fastsegm.timing import PhaseTimer
+
+    timer = PhaseTimer()
+    manifest.add_timing(timer)
+    assert timer.seconds == {"extraction": manifest.timing["seconds"]} and timer.n_images["extraction"] == 4
     for name, entry in manifest.tensors.items():
         assert entry["shape"] == list(tensors[name].shape), name
         assert entry["dtype"] == str(tensors[name].dtype).replace("torch.", "")
@@ -63,10 +68,18 @@ def test_stored_features_are_the_network_features(small_model, dataset, cache32)
             mine = t["rpn.row_image"] == index
             assert torch.allclose(t["rpn.features"][mine], f_r[t["rpn.location"][mine].long()], atol=1e-5)
             mine = t["detection.row_image"] == index
-            direct = npass.box_features(features, [t["detection.box"][mine]], image_list.image_sizes)
+            stored = t["detection.box"][mine]
+            heads = model.roi_heads
+            direct = heads.box_head(heads.box_roi_pool(features, [stored], image_list.image_sizes))
             assert torch.allclose(t["detection.features"][mine], direct, atol=1e-5)
-            # GT boxes are among the RoIs, mapped into the resized frame.
-            assert all((t["detection.box"][mine] - g).abs().sum(1).min() < 1e-4 for g in gt[0])
+            # RoIs are the test-mode proposals plus the GT boxes mapped into the resized frame.
+            with proposal_settings(model.rpn, 1000, 300, 0.7):
+                proposals = model.rpn(image_list, features)[0][0]
+            (height, width), sample = image_list.image_sizes[0], dataset[index]
+            scale = torch.tensor([width / sample.width, height / sample.height] * 2)
+            candidates = torch.cat([proposals, torch.as_tensor(sample.boxes) * scale])
+            assert all((candidates - box).abs().sum(1).min() < 1e-3 for box in stored)
+            assert all((stored - box).abs().sum(1).min() < 1e-3 for box in candidates[-len(sample.boxes):])
             f_s = npass.mask_features(features, gt, image_list.image_sizes)
             mine = t["segmentation.row_image"] == index
             instance, pixel = t["segmentation.instance"][mine].long(), t["segmentation.pixel"][mine].long()
@@ -186,3 +199,19 @@ def test_tiny_c4_preset(dataset, tmp_path):
     assert t["rpn.features"].shape[1] == model.backbone.out_channels
     assert t["detection.features"].shape[0] > 0 and t["segmentation.features"].shape[0] > 0
     assert int(t["rpn.neg_type"].max()) < taps.anchor_types_total
+
+
+def test_second_pass_uses_whatever_rpn_is_installed(small_model, dataset, cache32, tmp_path):
+    import copy
+
+    model, taps = copy.deepcopy(small_model[0]), small_model[1]
+    with torch.no_grad():  # another "On-line RPN": other objectness and deltas, same F_r conv
+        model.rpn.head.cls_logits.weight.normal_(0, 1.0)
+        model.rpn.head.bbox_pred.weight.zero_()
+    manifest = extract((model, taps), dataset, tmp_path, float16=False,
+                       modules=("detection", "segmentation"), proposals="online", phase="extraction_serial")
+    _, t = load_cache(tmp_path)
+    assert manifest.config["proposals"] == "online" and manifest.timing["phase"] == "extraction_serial"
+    assert "rpn.features" not in t
+    assert not torch.equal(t["detection.box"], cache32[1]["detection.box"])
+    assert torch.equal(t["segmentation.features"], cache32[1]["segmentation.features"])

@@ -106,7 +106,8 @@ def test_norm_sample_proportions():
     assert counts == {1: 1550, 2: 1550, 3: 100}  # 3200 over the keys with positives, capped
     negative = values[values < 0]
     assert negative.numel() == 800
-    assert {k: int((negative == -k).sum()) for k in (1, 2, 3, 4)} == {1: 396, 2: 197, 3: 10, 4: 197}  # 10 + 790 over 4 batches
+    # 10 from the short batch, 790 spread over the four batches of 2000.
+    assert {k: int((negative == -k).sum()) for k in (1, 2, 3, 4)} == {1: 396, 2: 197, 3: 10, 4: 197}
 
 
 def test_spread_evenly():

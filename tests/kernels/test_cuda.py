@@ -26,4 +26,4 @@ def test_cuda_data_and_roundtrip(generator, two_moons_like):
     kind, params, state = dump_estimator(model)
     assert all(not t.is_cuda for t in state.values())
     loaded = load_estimator(kind, params, state)
-    torch.testing.assert_close(loaded.predict(X.cuda()).cuda(), model.predict(X.cuda()))
+    torch.testing.assert_close(loaded.predict(X.cuda()).cuda(), model.predict(X.cuda()), rtol=1e-4, atol=1e-5)

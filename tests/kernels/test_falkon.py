@@ -78,15 +78,19 @@ def test_multi_output_equals_separate_fits(generator, two_moons_like):
         torch.testing.assert_close(joint.predict(X)[:, column], alone.predict(X), rtol=1e-9, atol=1e-10)
 
 
-def test_memory_cap_bounds_blocks_without_changing_results(generator, two_moons_like):
+def test_memory_cap_bounds_blocks_without_changing_results(generator, two_moons_like, monkeypatch):
     X, y = two_moons_like(500, 4, generator)
     free = Falkon(GaussianKernel(1.0), 1e-2, M=50, seed=0).fit(X, y)
-    # 5 M^2 float64 + centres + alpha, then 60 rows of (M + k) float64 values.
-    fixed = 5 * 50 * 50 * 8 + 50 * 4 * 8 + 50 * 8
-    cap = fixed + 60 * (50 + 1) * 8
-    assert FalkonOptions(max_memory_bytes=cap).block_rows_for(51 * 8, fixed, 500) == 60
+    block_sizes = []
+    original = GaussianKernel.blocks
+    monkeypatch.setattr(GaussianKernel, "blocks",
+                        lambda self, Y, max_rows, out_dtype=None: block_sizes.append(max_rows) or
+                        original(self, Y, max_rows, out_dtype))
+    cap = 200_000  # the 5 M^2 float64 matrices take 100 kB: about 110 rows of kernel blocks fit beside them
     capped = Falkon(GaussianKernel(1.0), 1e-2, M=50, seed=0, options=FalkonOptions(max_memory_bytes=cap)).fit(X, y)
+    assert 50 < block_sizes[0] < 200
     torch.testing.assert_close(capped.predict(X), free.predict(X), rtol=1e-9, atol=1e-10)
+    assert FalkonOptions(max_memory_bytes=1000 + 60 * 8).block_rows_for(8, 1000, 500) == 60
     with pytest.raises(ValueError, match="max_memory_bytes=1000 is too small"):
         Falkon(GaussianKernel(1.0), 1e-4, M=50, options=FalkonOptions(max_memory_bytes=1000)).fit(X, y)
 

@@ -85,18 +85,19 @@ YCBV_CLASSES: tuple[Appearance, ...] = (
 )
 
 #: HO-3D-like TARGET-TASK classes (synth_ho3d ids 1..5): a subset of the YCB-like objects, as the
-#: real HO-3D objects are a subset of YCB-Video's.
+#: real HO-3D objects are a subset of YCB-Video's; two colour pairs (red/white, blue/yellow) and
+#: two boxes, so neither colour nor outline alone names the object.
 HO3D_CLASSES: tuple[Appearance, ...] = (
-    YCBV_CLASSES[0], YCBV_CLASSES[1], YCBV_CLASSES[2], YCBV_CLASSES[4], YCBV_CLASSES[6],
+    YCBV_CLASSES[0], YCBV_CLASSES[1], YCBV_CLASSES[3], YCBV_CLASSES[5], YCBV_CLASSES[6],
 )
 
 #: HO-3D-like sequence prefix -> class name (two prefixes for the striped box, as ND / MDF are both
 #: the power drill in the real set).
 HO3D_PREFIX_CLASSES: dict[str, str] = {
+    "BX": "106_bordered_box",
     "CD": "101_checkered_disc",
+    "DH": "104_dotted_hexagon",
     "GC": "107_gridded_capsule",
-    "HS": "105_halved_star",
-    "OT": "103_orange_triangle",
     "SB": "102_striped_box",
     "SBo": "102_striped_box",
 }
@@ -104,9 +105,9 @@ HO3D_PREFIX_CLASSES: dict[str, str] = {
 #: Sequences of the HO-3D-like set, in split order. The validation sequences are training
 #: sequences (as in the real split); the test sequences are distinct.
 HO3D_TRAIN_SEQUENCES: tuple[str, ...] = (
-    "CD10", "CD11", "GC10", "GC11", "HS10", "HS11", "OT10", "OT11", "SB10", "SBo11")
-HO3D_VAL_SEQUENCES: tuple[str, ...] = ("CD11", "GC11", "HS11", "OT11", "SBo11")
-HO3D_TEST_SEQUENCES: tuple[str, ...] = ("CD14", "GC14", "HS14", "OT14", "SB14")
+    "BX10", "BX11", "CD10", "CD11", "DH10", "DH11", "GC10", "GC11", "SB10", "SBo11")
+HO3D_VAL_SEQUENCES: tuple[str, ...] = ("BX11", "CD11", "DH11", "GC11", "SBo11")
+HO3D_TEST_SEQUENCES: tuple[str, ...] = ("BX14", "CD14", "DH14", "GC14", "SB14")
 
 #: Split strides of the synthetic manifests (global stride of DATA_FORMATS.md s4).
 YCBV_TRAIN_STRIDE = 5

@@ -116,8 +116,6 @@ def _replace_dir(staging: Path, final: Path) -> None:
     if final.exists():
         _check_replaceable(final)
         old = final.with_name(f".{final.name}.old")
-        if old.exists():
-            shutil.rmtree(old)
         os.replace(final, old)
         os.replace(staging, final)
         shutil.rmtree(old)
@@ -150,8 +148,9 @@ def write_synthetic(out_dir: str | os.PathLike, scale: str = "tiny", seed: int =
             continue
         final = out / name
         staging = out / f".{name}.partial"
-        if staging.exists():  # left by an interrupted run: always ours, never complete
-            shutil.rmtree(staging)
+        for leftover in (staging, out / f".{name}.old"):  # of an interrupted run: ours, incomplete
+            if leftover.exists():
+                shutil.rmtree(leftover)
         start = time.perf_counter()
         info = _WRITERS[name](staging, scale_obj, int(seed), progress)
         write_json(staging / INFO_FILE, {"name": name, "scale": scale_obj.name, "seed": int(seed), **info})

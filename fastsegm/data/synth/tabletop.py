@@ -4,7 +4,7 @@ Objects stand at different depths, so when the camera translates they shift by d
 (parallax) and occlusions change from frame to frame; when it moves forward or back they grow or
 shrink; its roll rotates the whole view. Some scenes hide one object completely behind a nearer
 one at the start (a BOP instance with no visible pixel, which readers must skip), and parallax
-reveals it gradually.
+reveals it gradually. Unannotated flat clutter (papers, stains) lies on the table.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import numpy as np
 
 from fastsegm.data.synth.backgrounds import random_table, table_background
 from fastsegm.data.synth.catalogue import Appearance
+from fastsegm.data.synth.clutter import random_clutter
 from fastsegm.data.synth.frames import Frame, Instance, rotation_x, rotation_z, smooth_path
 from fastsegm.data.synth.render import CameraLook, Placement, base_colours, draw_scene, finish_image, frame_matrix
 from fastsegm.data.synth.shapes import circumscribed_radius, inscribed_radius
@@ -26,6 +27,8 @@ DEPTH_RANGE = (0.74, 1.0)
 RADIUS_RANGE = (0.085, 0.14)   # object radius at the first frame, fraction of the image width
 OCCLUDER_RADIUS = 0.15
 HIDE_PROBABILITY = 0.3   # scenes other than the first that hide an object
+CLUTTER_COUNT = (1, 3)   # unannotated flat clutter items on the table per scene, inclusive
+CLUTTER_RADIUS = (0.05, 0.12)   # their size, fraction of the image width
 
 
 @dataclasses.dataclass
@@ -115,6 +118,9 @@ def tabletop_scene(rng: np.random.Generator, classes: tuple[Appearance, ...], n_
     cam_k = np.array([[focal, 0.0, width / 2.0], [0.0, focal, height / 2.0], [0.0, 0.0, 1.0]])
     objects = _place_objects(rng, _choose_classes(rng, classes, n_objects, hide), width, height, hide)
     table = random_table(rng, width, height)
+    # Flat clutter lying on the table, in table coordinates (the first view, zoom 1).
+    clutter = random_clutter(rng, int(rng.integers(CLUTTER_COUNT[0], CLUTTER_COUNT[1] + 1)), width, height,
+                             CLUTTER_RADIUS)
     light = tuple(np.array([np.cos(a := rng.uniform(0, 2 * np.pi)), np.sin(a)]).tolist())
     # The camera path starts at the first view (all offsets 0), so the hidden object is hidden there.
     tx = smooth_path(rng, n_frames, rng.uniform(0.06, 0.12))
@@ -131,6 +137,11 @@ def tabletop_scene(rng: np.random.Generator, classes: tuple[Appearance, ...], n_
         zoom = TABLE_DEPTH / (TABLE_DEPTH - tz[t])
         shift = (-focal * tx[t] / TABLE_DEPTH, -focal * ty[t] / TABLE_DEPTH)
         background = table_background(table, width, height, shift, zoom, roll[t], tilt[t])
+        view = np.diag([1.0, tilt[t]]) @ rotation_z(roll[t])[:2, :2] * zoom
+        on_table = [dataclasses.replace(
+            part, centre=tuple((np.array([width / 2, height / 2]) + view @ (
+                np.array(part.centre) - [width / 2, height / 2] + shift)).tolist()),
+            matrix=view @ part.matrix) for part in clutter]
         camera_rotation = rotation_z(roll[t])
         placements, depths, poses = [], [], []
         for obj in objects:
@@ -142,11 +153,11 @@ def tabletop_scene(rng: np.random.Generator, classes: tuple[Appearance, ...], n_
             depths.append(rel[2])
             poses.append((rotation_x(np.arccos(tilt[t])) @ rotation_z(obj.yaw + roll[t]), rel))
         order = sorted(range(len(objects)), key=lambda i: -depths[i])  # far to near
-        canvas, owner, full = draw_scene(background, [placements[i] for i in order], light)
+        canvas, owner, full = draw_scene(background, on_table + [placements[i] for i in order], light)
         look = CameraLook(cast=cast, gain=gain * (1.0 + rng.uniform(-0.03, 0.03)), vignette=0.35, blur=1,
                           noise=3.0, saturation=0.85)
         image = finish_image(canvas, look, rng)
-        drawn_at = {obj_index: k for k, obj_index in enumerate(order)}
+        drawn_at = {obj_index: k for k, obj_index in enumerate(order, start=len(on_table))}
         instances = [Instance(obj.class_id, owner == drawn_at[i], full[drawn_at[i]], poses[i][0], poses[i][1])
                      for i, obj in enumerate(objects)]
         frames.append(Frame(image=image, instances=instances))

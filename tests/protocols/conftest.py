@@ -1,0 +1,102 @@
+"""Fixtures of the protocol tests: micro synthetic data, a micro pre-trained network, its random twin.
+
+Everything goes through the real CLI (`fastsegm.cli.main`), once per test session.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+import torch
+
+from fastsegm.cli import main
+
+#: tiny_c4 at micro width: seconds per hundred steps on one core.
+MICRO_PRESET_OPTIONS = {"width": 32, "head_width": 64, "bottleneck": 16, "mask_width": 16,
+                        "rpn_post_nms_top_n_train": 100, "box_batch_size_per_image": 32}
+#: Pre-training steps at micro scale: enough for features that transfer (a random network's
+#: give a target mAP near 0), few enough for a test (about 10 s on one core).
+MICRO_PRETRAIN_ITERATIONS = 80
+#: A method config for micro data: 10 training images, so BS and M shrink with them.
+MICRO_METHOD_CONFIG = {
+    "defaults": {
+        "BS": 50, "n_B": [2, 3],
+        "heads": {"rpn": {"M": 100}, "detection": {"M": 100}, "segmentation": {"M": 100}},
+    },
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class MicroData:
+    """Paths of the micro data sets, their splits, and the model files built from them."""
+
+    root: Path
+    splits: Path
+    method_config: Path
+    pretrained: Path
+    random_init: Path
+
+    def data(self, name: str) -> Path:
+        return self.root / name
+
+    def split(self, name: str, which: str) -> Path:
+        return self.splits / name / f"{which}.txt"
+
+
+def run_cli(*argv: str) -> None:
+    """`fastsegm ARGV...` in this process; fails the test on a non-zero exit code."""
+    code = main(["-q", *map(str, argv)])
+    assert code == 0, f"fastsegm {' '.join(map(str, argv))} exited with {code}"
+
+
+def write_random_init(pretrained: Path, out: Path, seed: int = 0) -> Path:
+    """A "pretrained" model file of the same preset as `pretrained`, with random weights."""
+    from fastsegm.models.model_file import MODEL_PREFIX, load_model_file, save_model_file
+    from fastsegm.models.presets import build_from_record
+
+    record = load_model_file(pretrained, expected_kind="pretrained").metadata["preset"]
+    with torch.random.fork_rng():
+        torch.manual_seed(seed)
+        model, _taps = build_from_record(record, str(pretrained))
+    tensors = {MODEL_PREFIX + name: value for name, value in model.state_dict().items()}
+    save_model_file(out, "pretrained", tensors, {"preset": record, "seed": seed, "random_init": True})
+    return out
+
+
+@pytest.fixture(scope="session")
+def micro(tmp_path_factory) -> MicroData:
+    import yaml
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        base = tmp_path_factory.mktemp("protocols_micro")
+        root, splits = base / "data", base / "splits"
+        run_cli("synth", "--scale", "micro", "--out", root, "--only", "synth_feature,synth_ycbv")
+        for name in ("synth_feature", "synth_ycbv"):
+            run_cli("splits", "--dataset", name, "--root", root / name, "--out", splits / name)
+        pretrain_config = base / "pretrain.yaml"
+        pretrain_config.write_text(yaml.safe_dump({
+            "iterations": MICRO_PRETRAIN_ITERATIONS, "batch_size": 2, "warmup_iterations": 10,
+            "checkpoint_every": 1000, "preset_options": MICRO_PRESET_OPTIONS}))
+        pretrained = base / "pretrained.pt"
+        run_cli("pretrain", "--dataset", "synth_feature", "--root", root / "synth_feature",
+                "--split", splits / "synth_feature" / "train.txt", "--config", pretrain_config,
+                "--out", pretrained, "--seed", "0")
+        method_config = base / "method_micro.yaml"
+        method_config.write_text(yaml.safe_dump(MICRO_METHOD_CONFIG))
+        random_init = write_random_init(pretrained, base / "random_init.pt")
+    finally:
+        torch.set_num_threads(threads)
+    return MicroData(root, splits, method_config, pretrained, random_init)
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    # Tests share two cores with other jobs; one thread also keeps results reproducible.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

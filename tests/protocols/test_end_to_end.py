@@ -1,0 +1,77 @@
+"""Micro scale, through the real CLI: pretrain -> extract -> train (each protocol) -> predict -> evaluate.
+
+Real learning: each protocol's target-task mAP on the FEATURE-TASK-trained network clearly beats
+the same protocol on a randomly initialised network of the same preset (the features matter).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from fastsegm.models.model_file import load_model_file
+from fastsegm.timing import read_timing_csv
+
+from .conftest import run_cli
+
+PROTOCOLS = ("ours", "ours_serial", "oos")
+#: Points of mAP50 segm the pre-trained features must win by (random features score about 0).
+MARGIN = 10.0
+
+
+def _train_predict_evaluate(micro, tmp_path, protocol: str, model, tag: str, cache=None) -> dict:
+    out = tmp_path / f"{tag}_{protocol}"
+    args = ["train", "--protocol", protocol, "--model", model, "--dataset", "synth_ycbv",
+            "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "train"),
+            "--config", micro.method_config, "--trial", "0", "--seed", "0", "--n-b", "2,3",
+            "--out", out, "--run", "micro"]
+    run_cli(*args, *(["--cache", cache] if cache else []))
+    gt = tmp_path / "gt_test.json"
+    if not gt.exists():
+        run_cli("export-gt", "--dataset", "synth_ycbv", "--root", micro.data("synth_ycbv"),
+                "--split", micro.split("synth_ycbv", "test"), "--out", gt)
+    pred, metrics = out / "pred_nB3.json", out / "metrics_nB3.json"
+    run_cli("predict", "--model", out / "model_nB3.pt", "--dataset", "synth_ycbv",
+            "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "test"), "--out", pred)
+    meta = load_model_file(out / "model_nB3.pt").metadata["metadata"]["meta"]
+    meta_file = out / "meta_nB3.json"
+    meta_file.write_text(json.dumps(meta))
+    run_cli("evaluate", "--gt", gt, "--pred", pred, "--out", metrics, "--meta-json", meta_file, "--no-coco")
+    return {"out": out, "metrics": json.loads(metrics.read_text())}
+
+
+@pytest.fixture(scope="module")
+def results(micro, tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("end_to_end")
+    # `fastsegm extract` first: Ours' training then reuses that cache instead of extracting again.
+    cache = tmp_path / "ours_cache"
+    run_cli("extract", "--model", micro.pretrained, "--dataset", "synth_ycbv",
+            "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "train"),
+            "--out", cache / "extraction_rpn-detection-segmentation", "--n-b-max", "3", "--bs", "50",
+            "--seed", "0")
+    found = {}
+    for protocol in PROTOCOLS:
+        found[("pretrained", protocol)] = _train_predict_evaluate(
+            micro, tmp_path, protocol, micro.pretrained, "pretrained", cache if protocol == "ours" else None)
+        found[("random", protocol)] = _train_predict_evaluate(micro, tmp_path, protocol, micro.random_init, "random")
+    return found
+
+
+@pytest.mark.parametrize("protocol", PROTOCOLS)
+def test_pretrained_features_beat_random_features(results, protocol):
+    trained = results[("pretrained", protocol)]["metrics"]
+    random = results[("random", protocol)]["metrics"]
+    assert trained["mAP50_segm"] >= random["mAP50_segm"] + MARGIN, (protocol, trained["mAP50_segm"],
+                                                                  random["mAP50_segm"])
+    assert trained["mAP50_bbox"] >= random["mAP50_bbox"] + MARGIN
+    assert trained["meta"]["method"] == protocol and trained["meta"]["n_B"] == 3
+    assert trained["meta"]["run"] == "micro" and trained["meta"]["trial"] == 0
+
+
+def test_ours_reused_the_extract_commands_cache(results):
+    out = results[("pretrained", "ours")]["out"]
+    extraction = [r for r in read_timing_csv(out / "timing.csv") if r["phase"] == "extraction"]
+    passes = load_model_file(out / "model_nB3.pt").metadata["metadata"]["passes"]
+    assert len(extraction) == 1 and passes[0]["cache_dir"].endswith("ours_cache/extraction_rpn-detection-segmentation")
+    assert not (out / "cache").exists()
