@@ -72,9 +72,9 @@ def test_output_layers_train_only_the_reinitialised_layers(baseline):
     prefixes = tuple(p + "." for p in (taps.rpn_objectness, taps.rpn_deltas, taps.box_predictor, taps.mask_logits))
     assert trained.trainable and all(n.startswith(prefixes) for n in trained.trainable)
     assert {n for n, p in model.named_parameters() if p.requires_grad} == set(trained.trainable)
-    assert len(trained.trainable) == 8  # weight + bias of the 2 RPN convs and 3 linear/conv outputs
+    assert len(trained.trainable) == 10  # weight + bias: 2 RPN convs, 2 box-predictor linears, mask logits
     assert not torch.equal(model.rpn.head.cls_logits.weight, rpn_before)
-    assert float(model.rpn.head.cls_logits.weight.std()) == pytest.approx(0.01, rel=0.3)
+    assert float(model.rpn.head.cls_logits.weight.detach().std()) == pytest.approx(0.01, rel=0.3)
     assert not model.rpn.head.cls_logits.bias.any()
 
 

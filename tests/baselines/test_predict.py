@@ -1,0 +1,111 @@
+"""`fastsegm predict` on both kinds of trained model, and `fastsegm finetune` end to end."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from baseline_fixtures import FEATURE_CLASSES
+
+#: Small heads: a few centres, few CG iterations.
+HEADS_CONFIG = {name: {"M": 30, "maxiter": 5} for name in ("rpn", "detection", "segmentation")}
+
+
+@pytest.fixture(scope="module")
+def kernel_heads(micro_data, pretrained, tmp_path_factory):
+    """Kernel heads fitted on the features of 4 micro images, saved naming their network."""
+    from fastsegm.data import open_split
+    from fastsegm.features.extract import extract_features
+    from fastsegm.features.training_set_builder import build_training_set
+    from fastsegm.heads import fit_online_modules, save_online_modules
+    from fastsegm.models import load_pretrained
+
+    folder = tmp_path_factory.mktemp("heads")
+    model, taps, _ = load_pretrained(pretrained)
+    train = open_split("synth_ycbv", micro_data["root"], micro_data["train"], train=True, progress=False)
+    subset = [train[i] for i in range(4)]
+    extract_features(model, taps, subset, folder / "cache", n_B_max=2, BS=40, seed=0, progress=False)
+    training_set = build_training_set(folder / "cache", n_B=2, BS=40, seed=0)
+    modules = fit_online_modules(training_set, HEADS_CONFIG, progress=False)
+    path = folder / "heads.pt"
+    save_online_modules(path, modules, {"pretrained_model": str(pretrained), "meta": {"method": "ours"}})
+    unnamed = folder / "unnamed.pt"
+    save_online_modules(unnamed, modules, {"meta": {"method": "ours"}})
+    return path, unnamed
+
+
+def test_predict_dispatches_kernel_heads_to_the_online_predictor(kernel_heads, micro_data, tmp_path):
+    from fastsegm.predict import predict_split
+
+    named, _ = kernel_heads
+    summary = predict_split(named, "synth_ycbv", micro_data["root"], micro_data["test"], tmp_path / "p.json",
+                            device="cpu", progress=False)
+    assert summary["kind"] == "kernel_heads" and summary["images"] == 6
+    records = json.loads((tmp_path / "p.json").read_text())
+    assert len(records) == summary["detections"]
+    assert all(r["category_id"] in range(1, 8) and len(r["bbox"]) == 4 for r in records)
+
+
+def test_kernel_heads_without_their_network_need_it_named(kernel_heads, micro_data, pretrained, tmp_path):
+    from fastsegm.predict import predict_split
+
+    _, unnamed = kernel_heads
+    with pytest.raises(ValueError, match="names no pre-trained model file"):
+        predict_split(unnamed, "synth_ycbv", micro_data["root"], micro_data["test"], tmp_path / "p.json",
+                      progress=False)
+    summary = predict_split(unnamed, "synth_ycbv", micro_data["root"], micro_data["test"],
+                            tmp_path / "p.json", progress=False, pretrained=pretrained)
+    assert summary["images"] == 6
+
+
+def test_finetune_and_predict_commands(micro_data, pretrained, tmp_path, capsys):
+    from fastsegm.cli import main
+    from fastsegm.evaluation import evaluate
+    from fastsegm.models.model_file import load_model_file
+
+    config = tmp_path / "baselines.yaml"
+    config.write_text("lr: 0.01\nwarmup_epochs: 0.2\nepochs: {synth_ycbv: {output_layers: 1}}\n"
+                      "time_budgets: [1, 2]\n")
+    out = tmp_path / "run"
+    code = main(["-q", "finetune", "--baseline", "output_layers", "--model", str(pretrained),
+                 "--dataset", "synth_ycbv", "--root", str(micro_data["root"]), "--train", str(micro_data["train"]),
+                 "--val", str(micro_data["val"]), "--out", str(out), "--config", str(config), "--trial", "2",
+                 "--run", "micro", "--variant", "one_epoch", "--no-shuffle", "--threads", "1"])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["epoch"] == 1
+    metadata = load_model_file(out / "model.pt", "finetuned").metadata
+    assert metadata["seed"] == 2 and metadata["warmup_iterations"] == 2
+    assert metadata["meta"] == {"run": "micro", "dataset": "synth_ycbv", "method": "output_layers",
+                                "variant": "one_epoch", "trial": 2, "seed": 2, "n_B": None,
+                                "budget_s": None, "shuffle": False}
+    assert metadata["classes"]["1"] == "101_checkered_disc"
+    assert main(["-q", "export-gt", "--dataset", "synth_ycbv", "--root", str(micro_data["root"]),
+                 "--split", str(micro_data["test"]), "--out", str(tmp_path / "gt.json")]) == 0
+    assert main(["-q", "predict", "--model", str(out / "model.pt"), "--dataset", "synth_ycbv",
+                 "--root", str(micro_data["root"]), "--split", str(micro_data["test"]),
+                 "--out", str(tmp_path / "p.json"), "--batch-size", "2"]) == 0
+    metrics = evaluate(tmp_path / "gt.json", tmp_path / "p.json", coco=False, progress=False,
+                       meta=json.loads((out / "meta.json").read_text()))
+    assert metrics["meta"]["variant"] == "one_epoch" and metrics["num_images"] == 6
+
+
+def test_predictions_match_torchvision_inference(micro_data, pretrained, tmp_path):
+    """The fine-tuned predictor is the model's own inference, masks thresholded at 0.5."""
+    from fastsegm.baselines import FinetunedPredictor, build_target_model
+    from fastsegm.baselines.outputs import save_finetuned
+    from fastsegm.data import open_split
+    from fastsegm.predict import load_finetuned
+
+    model, _, record = build_target_model(pretrained, 8, seed=0)
+    path = save_finetuned(tmp_path / "model.pt", model, {"preset": record, "meta": {"method": "full"}})
+    loaded, _, _ = load_finetuned(path)
+    image = open_split("synth_ycbv", micro_data["root"], micro_data["test"], progress=False)[0].to_torchvision()[0]
+    ours = FinetunedPredictor(loaded).predict([image])[0]
+    with torch.no_grad():
+        theirs = model.eval()([image])[0]
+    assert torch.equal(ours["boxes"], theirs["boxes"]) and torch.equal(ours["labels"], theirs["labels"])
+    assert torch.equal(ours["masks"], (theirs["masks"][:, 0] >= 0.5).to(torch.uint8))
+    assert loaded.roi_heads.box_predictor.cls_score.out_features == 8 != FEATURE_CLASSES
