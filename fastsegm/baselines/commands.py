@@ -22,8 +22,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Fine-tune a pre-trained preset on a TARGET-TASK split as one of the paper's "
                     "Mask R-CNN baselines (SPEC.md s7). Writes OUT/model.pt (the epoch with the best "
                     "validation mAP50 segm, or the last budget's model), OUT/budget_{b}s.pt per time "
-                    "budget, OUT/epochs.csv, OUT/timing.csv and RunMeta JSON files beside the models; "
-                    "OUT/checkpoint.pt while it runs (resumed when present).")
+                    "budget, optionally OUT/one_epoch.pt, OUT/epochs.csv, OUT/timing.csv and RunMeta "
+                    "JSON files beside the models; OUT/checkpoint.pt while it runs (resumed when present).")
     parser.add_argument("--baseline", required=True, choices=("full", "output_layers", "store_features"))
     parser.add_argument("--model", required=True, help="pre-trained model file (fastsegm pretrain)")
     parser.add_argument("--dataset", required=True, help="TARGET-TASK manifest name or path")
@@ -39,6 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="seconds of training clock at which the model is saved; training stops "
                              "at the last one")
     parser.add_argument("--no-shuffle", action="store_true", help="images in stream (split) order")
+    parser.add_argument("--one-epoch-snapshot", action="store_true",
+                        help="also save the model after epoch 1 as OUT/one_epoch.pt (RunMeta variant "
+                             "one_epoch): the shuffling ablation's 1-epoch run without training it again")
     parser.add_argument("--seed", type=int, help="seed (default: the trial index)")
     parser.add_argument("--trial", type=int, default=0, help="0-based trial index (default 0)")
     parser.add_argument("--run", help="run name recorded in the metadata (e.g. tiny)")
@@ -83,7 +86,7 @@ def run_finetune(args: argparse.Namespace) -> int:
                       validator=validator, config=config, budgets=args.time_budget,
                       shuffle=not args.no_shuffle, seed=seed, meta=meta, classes=manifest.classes,
                       resume=not args.no_resume, progress=progress, device=args.device,
-                      store_directory=args.store_dir)
+                      store_directory=args.store_dir, one_epoch_snapshot=args.one_epoch_snapshot)
     print(json.dumps({"model": str(result.model_path), "epoch": result.selected_epoch,
                       "train_seconds": round(result.train_seconds, 3),
                       "store_seconds": None if result.state.store_seconds is None

@@ -25,11 +25,8 @@ from fastsegm.baselines.run_state import CHECKPOINT_NAME, RunState, load_checkpo
 from fastsegm.baselines.schedule import (FinetuneConfig, epoch_order, iterations_per_epoch,
                                          learning_rate, make_optimizer)
 from fastsegm.baselines.stored_maps import StoredMaps
-from fastsegm.baselines.training_step import backbone_maps, head_losses, sampler_seed, transformed_batch
+from fastsegm.baselines.training_step import batch_losses, build_target_model
 from fastsegm.baselines.validation import SELECTION_METRIC
-from fastsegm.models.model_file import load_model_file
-from fastsegm.models.presets import build_preset, preset_record
-from fastsegm.models.pretrain_data import training_pair
 from fastsegm.provenance import RunMeta
 
 log = logging.getLogger(__name__)
@@ -51,21 +48,6 @@ class FinetuneResult:
     trainable: Any
 
 
-def build_target_model(pretrained_path: str | os.PathLike, num_classes: int, seed: int):
-    """The pre-trained preset rebuilt for `num_classes` (with background), FEATURE-TASK weights
-    loaded (class-count-dependent output layers left new). Returns (model, taps, preset record).
-    Raises FileNotFoundError / ValueError naming the file."""
-    metadata = load_model_file(pretrained_path, expected_kind="pretrained").metadata
-    record = metadata.get("preset")
-    if not isinstance(record, Mapping) or "name" not in record:
-        raise ValueError(f"{pretrained_path}: metadata has no 'preset' record; cannot rebuild the network")
-    options = dict(record.get("options") or {})
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(int(seed))
-        model, taps = build_preset(record["name"], num_classes, pretrained_path, **options)
-    return model, taps, preset_record(record["name"], num_classes, options)
-
-
 def _device(device: str | torch.device | None) -> torch.device:
     if device is not None:
         return torch.device(device)
@@ -77,24 +59,19 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def _check_labels(targets: Sequence[dict[str, torch.Tensor]], num_classes: int, where: Any) -> None:
-    for target in targets:
-        labels = target["labels"]
-        if labels.numel() and (int(labels.min()) < 1 or int(labels.max()) >= num_classes):
-            raise ValueError(f"{where}: image {int(target['image_id'])} has labels {labels.tolist()}; "
-                             f"the model has classes 1..{num_classes - 1}")
-
-
-def _step_losses(model, baseline: str, dataset: Any, indices: Sequence[int], store: StoredMaps | None,
-                 num_classes: int, seed: int, step: int, device: torch.device) -> dict[str, torch.Tensor]:
-    if store is not None:
-        image_list, features, targets = store.batch(indices, device)
-    else:
-        pairs = [training_pair(dataset[i], False, device) for i in indices]
-        image_list, targets = transformed_batch(model, [p[0] for p in pairs], [p[1] for p in pairs])
-        features = backbone_maps(model, image_list, trainable=baseline == "full")
-    _check_labels(targets, num_classes, getattr(dataset, "split_file", "training set"))
-    return head_losses(model, image_list, features, targets, sampler_seed(seed, step))
+def _update(model, optimizer: torch.optim.Optimizer, loss_dict: Mapping[str, torch.Tensor],
+            config: FinetuneConfig, where: str) -> torch.Tensor:
+    """One SGD update on the summed losses; returns the (attached) total loss."""
+    loss = sum(loss_dict.values())
+    if not torch.isfinite(loss):
+        raise ValueError(f"{where}: non-finite loss ({ {k: float(v) for k, v in loss_dict.items()} }); "
+                         f"lower lr ({config.lr})")
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    if config.grad_clip_norm is not None:
+        torch.nn.utils.clip_grad_norm_([p for p in model.parameters() if p.requires_grad], config.grad_clip_norm)
+    optimizer.step()
+    return loss
 
 
 def _check_budgets(budgets: Sequence[float] | None) -> list[float]:
@@ -110,7 +87,8 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
              shuffle: bool = True, seed: int = 0, meta: RunMeta | None = None,
              classes: Mapping[int, str] | None = None, resume: bool = True, progress: bool = True,
              device: str | torch.device | None = None,
-             store_directory: str | os.PathLike | None = None) -> FinetuneResult:
+             store_directory: str | os.PathLike | None = None,
+             one_epoch_snapshot: bool = False) -> FinetuneResult:
     """Fine-tune a pre-trained preset on a TARGET-TASK with one of the baselines.
 
     baseline: "full", "output_layers" or "store_features" (fastsegm.baselines.freezing).
@@ -120,6 +98,9 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
     clock; when given, no epoch selection and training stops at the last one. shuffle: False =
     stream order. meta: RunMeta of the run (method, seed, shuffle, budget_s are set here).
     resume: continue from OUT/checkpoint.pt. store_directory: store_features' maps on disk.
+    one_epoch_snapshot: also save the model after the first epoch as OUT/one_epoch.pt, RunMeta
+    variant "one_epoch": the shuffling ablation's 1-epoch run is exactly this prefix of the run
+    (same seed, order and warm-up), so it needs no training of its own.
     Writes the files of fastsegm.baselines.outputs. Raises ValueError for bad settings or data
     (naming them), FileNotFoundError for a missing model file.
     """
@@ -174,12 +155,20 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
             **base_metadata, **extra, "meta": run_meta.to_dict(), "store_seconds": state.store_seconds,
             "provenance": provenance.collect(base_metadata["config"], int(seed), device)})
 
+    def save_budget(budget: float) -> None:
+        state.budgets_done[outputs.budget_label(budget)] = {
+            "train_seconds": state.train_seconds, "iteration": state.step, "images": state.images_seen}
+        snapshot(budget_paths[budget], meta.replace(budget_s=budget), model,
+                 {"budget_s": budget, "iteration": state.step, "epoch": state.step / per_epoch,
+                  "train_seconds": state.train_seconds, "images_seen": state.images_seen})
+
     budget_paths = {float(b): outputs.budget_model_path(out_dir, b) for b in budgets}
     step_losses: list[dict[str, Any]] = []
     orders: dict[int, list[int]] = {}
     set_training_modes(model, baseline)
-    bar = tqdm(total=budgets[-1] if budgets else total_steps, initial=state.train_seconds if budgets else state.step,
-               desc=f"finetune {baseline}", unit="s" if budgets else "step", disable=not progress)
+    bar = tqdm(total=budgets[-1] if budgets else total_steps,
+               initial=state.train_seconds if budgets else state.step, desc=f"finetune {baseline}",
+               unit="s" if budgets else "step", disable=not progress)
     for step in range(state.step, total_steps):
         if budgets and all(outputs.budget_label(b) in state.budgets_done for b in budgets):
             break
@@ -191,17 +180,8 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
             group["lr"] = learning_rate(config, step, warmup)
         _sync(device)
         began = time.perf_counter()
-        loss_dict = _step_losses(model, baseline, dataset, indices, store, num_classes, seed, step, device)
-        loss = sum(loss_dict.values())
-        if not torch.isfinite(loss):
-            raise ValueError(f"finetune {baseline}: non-finite loss at step {step} "
-                             f"({ {k: float(v) for k, v in loss_dict.items()} }); lower lr ({config.lr})")
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        if config.grad_clip_norm is not None:
-            torch.nn.utils.clip_grad_norm_([p for p in model.parameters() if p.requires_grad],
-                                           config.grad_clip_norm)
-        optimizer.step()
+        loss_dict = batch_losses(model, baseline, dataset, indices, store, num_classes, seed, step, device)
+        loss = _update(model, optimizer, loss_dict, config, f"finetune {baseline}: step {step}")
         _sync(device)
         elapsed = time.perf_counter() - began
         state.train_seconds += elapsed
@@ -214,14 +194,15 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
         bar.set_postfix(loss=f"{loss_value:.3f}", refresh=False)
 
         for budget in budgets:  # snapshots are not timed
-            label = outputs.budget_label(budget)
-            if label not in state.budgets_done and state.train_seconds >= budget:
-                state.budgets_done[label] = {"train_seconds": state.train_seconds, "iteration": state.step,
-                                             "images": state.images_seen}
-                snapshot(budget_paths[budget], meta.replace(budget_s=budget), model,
-                         {"budget_s": budget, "iteration": state.step, "epoch": state.step / per_epoch,
-                          "train_seconds": state.train_seconds, "images_seen": state.images_seen})
+            if outputs.budget_label(budget) not in state.budgets_done and state.train_seconds >= budget:
+                save_budget(budget)
         if position == per_epoch - 1:
+            if one_epoch_snapshot and epoch == 0 and not budgets:
+                state.one_epoch = {"train_seconds": state.train_seconds, "iteration": state.step,
+                                   "images": state.images_seen}
+                snapshot(outputs.one_epoch_model_path(out_dir),
+                         meta.replace(variant=outputs.ONE_EPOCH_VARIANT), model,
+                         {"epoch": 1, "iteration": state.step, "train_seconds": state.train_seconds})
             best = _finish_epoch(model, state, validator if not budgets else None, best, epoch)
             save_checkpoint(ckpt, model, optimizer, state, identity, best)
         elif state.step % config.checkpoint_every == 0:
@@ -229,15 +210,10 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
     bar.close()
 
     for budget in budgets:
-        label = outputs.budget_label(budget)
-        if label not in state.budgets_done:
-            log.warning("finetune %s: %d epochs ended at %.1f s, before the %s s budget: its file holds "
-                        "the final model", baseline, state.epoch, state.train_seconds, label)
-            state.budgets_done[label] = {"train_seconds": state.train_seconds, "iteration": state.step,
-                                         "images": state.images_seen}
-            snapshot(budget_paths[budget], meta.replace(budget_s=budget), model,
-                     {"budget_s": budget, "iteration": state.step, "epoch": state.step / per_epoch,
-                      "train_seconds": state.train_seconds, "images_seen": state.images_seen})
+        if outputs.budget_label(budget) not in state.budgets_done:
+            log.warning("finetune %s: %d epochs ended at %.1f s, before the %g s budget: its file holds "
+                        "the final model", baseline, state.epoch, state.train_seconds, budget)
+            save_budget(budget)
     return _write_outputs(out_dir, model, state, best, budgets, budget_paths, meta, snapshot,
                           step_losses, trainable, num_images, device)
 
@@ -286,6 +262,10 @@ def _write_outputs(out_dir: Path, model, state: RunState, best, budgets: list[fl
     if not budgets:
         images = selected * num_images if state.best_epoch is not None else state.images_seen
         rows += outputs.timing_rows(meta, seconds, images, state.store_seconds, store_images, device_name)
+    if state.one_epoch is not None:
+        rows += outputs.timing_rows(meta.replace(variant=outputs.ONE_EPOCH_VARIANT),
+                                    state.one_epoch["train_seconds"], int(state.one_epoch["images"]),
+                                    state.store_seconds, store_images, device_name)
     outputs.write_epochs_csv(out_dir / "epochs.csv", state.epoch_rows, selected)
     write_timing_csv(out_dir / "timing.csv", rows)
     model_path = snapshot(out_dir / "model.pt", model_meta, weights, {

@@ -3,9 +3,10 @@
 OUT/model.pt            the selected model ("finetuned" model file; `fastsegm predict` reads it)
 OUT/meta.json           its RunMeta (for `fastsegm evaluate --meta-json`)
 OUT/budget_{b}s.pt      the model when the training clock reached budget b seconds (+ .meta.json)
+OUT/one_epoch.pt        optional: the model after the first epoch, RunMeta variant "one_epoch" (+ .meta.json)
 OUT/epochs.csv          per completed epoch: iteration, train seconds, mean loss, validation mAPs
 OUT/timing.csv          timing rows (phases `finetune`, `store_features`) for the selected model
-                        and for every budget
+                        for every budget and for the one-epoch snapshot
 """
 
 from __future__ import annotations
@@ -24,6 +25,15 @@ from fastsegm.timing import timing_row
 
 EPOCH_COLUMNS = ("epoch", "iteration", "train_seconds", "loss",
                  "mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm", "selected")
+
+
+#: RunMeta variant of the one-epoch snapshot (the shuffling ablation's shuffled side, App. C).
+ONE_EPOCH_VARIANT = "one_epoch"
+
+
+def one_epoch_model_path(out_dir: str | os.PathLike) -> Path:
+    """OUT/one_epoch.pt."""
+    return Path(out_dir) / "one_epoch.pt"
 
 
 def budget_label(budget: float) -> str:

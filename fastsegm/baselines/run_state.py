@@ -34,7 +34,7 @@ class RunState:
     training clock (steps only); store_seconds: the stored-map pass (store_features); epoch_rows:
     one dict per completed epoch (epoch, iteration, train_seconds, loss, mAPs); best_epoch /
     best_score: the selected epoch so far; budgets_done: {budget: {train_seconds, iteration,
-    images}}; loss_sum / loss_count: the running epoch's loss average; images_seen: images trained on."""
+    images}}; one_epoch: the same for the one-epoch snapshot; loss_sum / loss_count: the running epoch's loss average; images_seen: images trained on."""
 
     step: int = 0
     epoch: int = 0
@@ -44,6 +44,7 @@ class RunState:
     best_epoch: int | None = None
     best_score: float | None = None
     budgets_done: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
+    one_epoch: dict[str, float] | None = None
     loss_sum: float = 0.0
     loss_count: int = 0
     images_seen: int = 0

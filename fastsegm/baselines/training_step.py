@@ -10,11 +10,16 @@ RoI samplers draw the same samples whether the maps were just computed or read b
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import Any, Sequence
+import os
+from typing import Any, Mapping, Sequence
 
 import torch
 from torch import nn
 from torchvision.models.detection.image_list import ImageList
+
+from fastsegm.models.model_file import load_model_file
+from fastsegm.models.presets import build_preset, preset_record
+from fastsegm.models.pretrain_data import training_pair
 
 
 def transformed_batch(model: nn.Module, images: Sequence[torch.Tensor],
@@ -69,3 +74,41 @@ def head_losses(model: nn.Module, image_list: ImageList, features: "OrderedDict[
 def sampler_seed(seed: int, step: int) -> int:
     """The generator seed of 0-based training `step` of a run seeded with `seed`."""
     return (int(seed) * 1_000_003 + int(step) * 7_919 + 29) % (2 ** 63)
+
+
+def build_target_model(pretrained_path: str | os.PathLike, num_classes: int, seed: int):
+    """The pre-trained preset rebuilt for `num_classes` (with background), FEATURE-TASK weights
+    loaded (class-count-dependent output layers left new). Returns (model, taps, preset record).
+    Raises FileNotFoundError / ValueError naming the file."""
+    metadata = load_model_file(pretrained_path, expected_kind="pretrained").metadata
+    record = metadata.get("preset")
+    if not isinstance(record, Mapping) or "name" not in record:
+        raise ValueError(f"{pretrained_path}: metadata has no 'preset' record; cannot rebuild the network")
+    options = dict(record.get("options") or {})
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(int(seed))
+        model, taps = build_preset(record["name"], num_classes, pretrained_path, **options)
+    return model, taps, preset_record(record["name"], num_classes, options)
+
+
+def _check_labels(targets: Sequence[dict[str, torch.Tensor]], num_classes: int, where: Any) -> None:
+    for target in targets:
+        labels = target["labels"]
+        if labels.numel() and (int(labels.min()) < 1 or int(labels.max()) >= num_classes):
+            raise ValueError(f"{where}: image {int(target['image_id'])} has labels {labels.tolist()}; "
+                             f"the model has classes 1..{num_classes - 1}")
+
+
+def batch_losses(model, baseline: str, dataset: Any, indices: Sequence[int], store: Any,
+                num_classes: int, seed: int, step: int, device: torch.device) -> dict[str, torch.Tensor]:
+    """The five losses of training `step` on the dataset items `indices`: from the images
+    (backbone trained for "full", run without autograd otherwise), or from `store` (a
+    StoredMaps, store_features). Raises ValueError for labels outside 1..num_classes-1."""
+    if store is not None:
+        image_list, features, targets = store.batch(indices, device)
+    else:
+        pairs = [training_pair(dataset[i], False, device) for i in indices]
+        image_list, targets = transformed_batch(model, [p[0] for p in pairs], [p[1] for p in pairs])
+        features = backbone_maps(model, image_list, trainable=baseline == "full")
+    _check_labels(targets, num_classes, getattr(dataset, "split_file", "training set"))
+    return head_losses(model, image_list, features, targets, sampler_seed(seed, step))

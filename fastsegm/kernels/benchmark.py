@@ -64,16 +64,6 @@ def tanh_teacher_problem(n_train: int, n_test: int, d: int, seed: int, latent: i
                    y[n_train:].contiguous())
 
 
-def _median_time(run, repeats: int) -> tuple[float, list[float], object]:
-    """Median wall time of `run()` over `repeats` calls, the times, and the last result."""
-    times, result = [], None
-    for _ in range(repeats):
-        tic = time.perf_counter()
-        result = run()
-        times.append(time.perf_counter() - tic)
-    return statistics.median(times), times, result
-
-
 def _accuracy(scores, labels: torch.Tensor) -> float:
     scores = torch.as_tensor(scores).reshape(-1)
     predicted = torch.where(scores >= 0, 1.0, -1.0)
@@ -81,46 +71,54 @@ def _accuracy(scores, labels: torch.Tensor) -> float:
 
 
 def bench_config(problem: Problem, M: int, sigma: float, penalty: float, repeats: int, seed: int) -> list[dict]:
-    """Rows (falkon, sklearn, floor) for one (n, d, M) on `problem`."""
+    """Rows (falkon, sklearn, floor) for one (n, d, M) on `problem`.
+
+    The methods alternate within each repeat, so that load from other processes hits them alike.
+    """
     from sklearn.kernel_approximation import Nystroem
     from sklearn.linear_model import RidgeClassifier
     from sklearn.pipeline import make_pipeline
 
     X, y, X_test, y_test = problem.X_train, problem.y_train, problem.X_test, problem.y_test
+    X_np, y_np, X_test_np = X.numpy(), y.numpy(), X_test.numpy()
     n = X.shape[0]
-    rows = []
+    centers = X[torch.randperm(n, generator=torch.Generator().manual_seed(seed))[:M]].contiguous()
 
     def falkon_fit():
         return Falkon(GaussianKernel(sigma), penalty, M, seed=seed).fit(X, y)
-
-    fit_s, fit_runs, model = _median_time(falkon_fit, repeats)
-    predict_s, predict_runs, scores = _median_time(lambda: model.predict(X_test), repeats)
-    rows.append({"method": "falkon", "fit_s": fit_s, "predict_s": predict_s, "accuracy": _accuracy(scores, y_test),
-                 "fit_s_runs": fit_runs, "predict_s_runs": predict_runs})
-
-    X_np, y_np, X_test_np = X.numpy(), y.numpy(), X_test.numpy()
 
     def sklearn_fit():
         pipeline = make_pipeline(Nystroem(kernel="rbf", gamma=1.0 / (2 * sigma * sigma), n_components=M,
                                           random_state=seed), RidgeClassifier(alpha=penalty * n))
         return pipeline.fit(X_np, y_np)
 
-    fit_s, fit_runs, pipeline = _median_time(sklearn_fit, repeats)
-    predict_s, predict_runs, scores = _median_time(lambda: pipeline.decision_function(X_test_np), repeats)
-    rows.append({"method": "sklearn", "fit_s": fit_s, "predict_s": predict_s, "accuracy": _accuracy(scores, y_test),
-                 "fit_s_runs": fit_runs, "predict_s_runs": predict_runs})
-
-    centers = X[torch.randperm(n, generator=torch.Generator().manual_seed(seed))[:M]].contiguous()
-
     def floor_fit():
         knm = X @ centers.T
         return knm.T @ knm
 
-    fit_s, fit_runs, _ = _median_time(floor_fit, repeats)
-    predict_s, predict_runs, _ = _median_time(lambda: X_test @ centers.T, repeats)
-    rows.append({"method": "floor", "fit_s": fit_s, "predict_s": predict_s, "accuracy": float("nan"),
-                 "fit_s_runs": fit_runs, "predict_s_runs": predict_runs})
-
+    methods = {
+        "falkon": (falkon_fit, lambda model: model.predict(X_test)),
+        "sklearn": (sklearn_fit, lambda model: model.decision_function(X_test_np)),
+        "floor": (floor_fit, lambda model: X_test @ centers.T),
+    }
+    fit_runs = {name: [] for name in methods}
+    predict_runs = {name: [] for name in methods}
+    scores = {}
+    for _ in range(repeats):
+        for name, (fit, predict) in methods.items():
+            tic = time.perf_counter()
+            model = fit()
+            fit_runs[name].append(time.perf_counter() - tic)
+            tic = time.perf_counter()
+            scores[name] = predict(model)
+            predict_runs[name].append(time.perf_counter() - tic)
+            del model
+    rows = []
+    for name in methods:
+        accuracy = float("nan") if name == "floor" else _accuracy(scores[name], y_test)
+        rows.append({"method": name, "fit_s": statistics.median(fit_runs[name]),
+                     "predict_s": statistics.median(predict_runs[name]), "accuracy": accuracy,
+                     "fit_s_runs": fit_runs[name], "predict_s_runs": predict_runs[name]})
     ours, theirs, floor = rows
     ours["fit_speedup_vs_sklearn"] = theirs["fit_s"] / ours["fit_s"]
     ours["predict_speedup_vs_sklearn"] = theirs["predict_s"] / ours["predict_s"]

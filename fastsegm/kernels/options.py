@@ -40,7 +40,7 @@ class FalkonOptions:
     dtype: str | torch.dtype | None = None
     max_memory_bytes: int = 1 << 30
     block_rows: int | None = None
-    preferred_block_rows: int = 2048
+    preferred_block_rows: int = 4096
     cg_tolerance: float = 1e-7
     check_finite: bool = True
     progress: bool = False

@@ -9,6 +9,13 @@ class NotFittedError(ValueError, AttributeError):
     """`predict` / `transform` / `state_dict` called on an estimator that was never fitted."""
 
 
+def _all_finite(values: torch.Tensor) -> bool:
+    """True when no entry is NaN or inf. A sum is one cheap pass without a mask (NaN and inf
+    propagate through it); only if the sum is not finite (or overflowed) is the exact check run."""
+    total = values.sum(dtype=torch.float64)
+    return bool(torch.isfinite(total)) or bool(torch.isfinite(values).all())
+
+
 def check_fitted(estimator: object, attribute: str) -> None:
     """Raise NotFittedError unless `estimator` has the fitted `attribute`."""
     if getattr(estimator, attribute, None) is None:
@@ -36,7 +43,7 @@ def check_features(X: object, where: str, *, allow_empty: bool = False, n_featur
         raise ValueError(f"{where}: X is empty (0 samples); at least one sample is needed")
     if n_features is not None and X.shape[1] != n_features:
         raise ValueError(f"{where}: X has {X.shape[1]} features, the model was fitted on {n_features}")
-    if check_finite and X.numel() and not bool(torch.isfinite(X).all()):
+    if check_finite and X.numel() and not _all_finite(X):
         raise ValueError(f"{where}: X contains NaN or inf values")
     return X
 
@@ -54,6 +61,6 @@ def check_targets(Y: object, n_samples: int, where: str, *, check_finite: bool =
         raise ValueError(f"{where}: X has {n_samples} samples but Y has {Y.shape[0]} rows")
     if Y.ndim == 2 and Y.shape[1] == 0:
         raise ValueError(f"{where}: Y has no columns (shape {tuple(Y.shape)})")
-    if check_finite and Y.is_floating_point() and Y.numel() and not bool(torch.isfinite(Y).all()):
+    if check_finite and Y.is_floating_point() and Y.numel() and not _all_finite(Y):
         raise ValueError(f"{where}: Y contains NaN or inf values")
     return Y.unsqueeze(1) if Y.ndim == 1 else Y

@@ -37,6 +37,22 @@ class PooledBoxHead(nn.Module):
         return torch.flatten(self.pool(self.res5(x)), 1)
 
 
+class FlattenedBoxHead(nn.Module):
+    """res5 then a fully connected layer + ReLU on its whole (C, S/2, S/2) output -> (R, C_d) F_d.
+
+    Keeps the RoI's spatial layout that a global average pool discards (shape cues).
+    """
+
+    def __init__(self, res5: nn.Module, in_features: int, out_features: int) -> None:
+        super().__init__()
+        self.res5 = res5
+        self.fc = nn.Linear(in_features, out_features)
+        self.relu = nn.ReLU(inplace=True)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.relu(self.fc(torch.flatten(self.res5(x), 1)))
+
+
 def c4_taps(anchor_sizes: Sequence[int], aspect_ratios: Sequence[float]) -> FeatureTaps:
     """The taps of a C4 model: torchvision's module names, A = sizes x ratios, one level.
 
@@ -49,6 +65,7 @@ def c4_taps(anchor_sizes: Sequence[int], aspect_ratios: Sequence[float]) -> Feat
 def build_c4_mask_rcnn(backbone: nn.Module, res5: nn.Module, res5_channels: int, num_classes: int,
                        mask_channels: int, anchor_sizes: Sequence[int],
                        aspect_ratios: Sequence[float], box_pool_size: int, sampling_ratio: int,
+                       box_head: nn.Module | None = None, box_features: int | None = None,
                        **maskrcnn_kwargs: Any) -> MaskRCNN:
     """Assemble a C4 Mask R-CNN.
 
@@ -56,6 +73,8 @@ def build_c4_mask_rcnn(backbone: nn.Module, res5: nn.Module, res5_channels: int,
     (R, res5_channels, S/2, S/2). num_classes: including background. mask_channels: C_s.
     anchor_sizes (pixels) x aspect_ratios (height / width): the anchor types of the one level.
     box_pool_size: RoIAlign bins of the box head (the mask head's are 14, so F_s is 14x14).
+    box_head / box_features: another box head built on `res5` and its output width C_d
+    (default: `PooledBoxHead(res5)`, C_d = res5_channels).
     maskrcnn_kwargs: passed to torchvision's `MaskRCNN` (sizes, RPN and box settings).
     """
     anchors = AnchorGenerator((tuple(int(s) for s in anchor_sizes),),
@@ -65,8 +84,8 @@ def build_c4_mask_rcnn(backbone: nn.Module, res5: nn.Module, res5_channels: int,
         num_classes=None,  # torchvision wants None when both predictors are given
         rpn_anchor_generator=anchors,
         box_roi_pool=MultiScaleRoIAlign(["0"], output_size=box_pool_size, sampling_ratio=sampling_ratio),
-        box_head=PooledBoxHead(res5),
-        box_predictor=FastRCNNPredictor(res5_channels, num_classes),
+        box_head=box_head if box_head is not None else PooledBoxHead(res5),
+        box_predictor=FastRCNNPredictor(box_features or res5_channels, num_classes),
         mask_roi_pool=MultiScaleRoIAlign(["0"], output_size=14, sampling_ratio=sampling_ratio),
         mask_head=res5,
         mask_predictor=MaskRCNNPredictor(res5_channels, mask_channels, num_classes),

@@ -24,7 +24,7 @@ import torch
 from torch import nn
 from torchvision.models.detection import MaskRCNN
 
-from fastsegm.models.c4 import build_c4_mask_rcnn, c4_taps
+from fastsegm.models.c4 import FlattenedBoxHead, build_c4_mask_rcnn, c4_taps
 from fastsegm.models.grid_roi_align import GridRoIAlign
 from fastsegm.models.taps import FeatureTaps
 
@@ -90,7 +90,7 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
                   aspect_ratios: Sequence[float] = TINY_ASPECT_RATIOS, min_size: int = 120,
                   max_size: int = 160, box_pool_size: int = 8, rpn_post_nms_top_n_train: int = 500,
                   box_batch_size_per_image: int = 128, box_detections_per_img: int = 100,
-                  roi_align: str = "grid") -> tuple[MaskRCNN, FeatureTaps]:
+                  roi_align: str = "grid", box_head: str = "pool") -> tuple[MaskRCNN, FeatureTaps]:
     """A randomly initialised tiny C4 Mask R-CNN and its feature taps.
 
     num_classes: including background. width: backbone / RPN channels (C_r). head_width: res5
@@ -113,9 +113,13 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
     res5 = Res5Block(width, bottleneck, head_width)
     _init_convs(backbone)
     _init_convs(res5)
+    if box_head not in ("pool", "flatten"):
+        raise ValueError(f"tiny_c4: box_head must be 'pool' or 'flatten', got {box_head!r}")
+    head = FlattenedBoxHead(res5, head_width * (box_pool_size // 2) ** 2, head_width) \
+        if box_head == "flatten" else None
     model = build_c4_mask_rcnn(
         backbone, res5, head_width, num_classes, mask_width, anchor_sizes, aspect_ratios,
-        box_pool_size=box_pool_size,
+        box_pool_size=box_pool_size, box_head=head, box_features=head_width,
         sampling_ratio=1,  # RoIs span few stride-8 pixels: one sample per bin already oversamples
         min_size=min_size,
         max_size=max_size,

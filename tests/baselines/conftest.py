@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from baseline_fixtures import (SMALL_OPTIONS, micro_ycbv_data, pretrained_file)
+from baseline_fixtures import micro_ycbv_data, pretrained_file
 
 
 @pytest.fixture(scope="session", autouse=True)

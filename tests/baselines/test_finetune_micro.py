@@ -41,7 +41,7 @@ def runs(micro_data, pretrained, tmp_path_factory):
         results[baseline] = finetune(
             baseline, pretrained, train_split(micro_data), out / baseline, TARGET_CLASSES,
             validator=_validator(micro_data), config=_config(), seed=0, progress=False,
-            meta=RunMeta(run="micro", dataset="synth_ycbv", trial=0))
+            meta=RunMeta(run="micro", dataset="synth_ycbv", trial=0), one_epoch_snapshot=True)
     return results
 
 
@@ -132,15 +132,31 @@ def test_outputs_record_the_selected_epoch(runs, baseline):
     assert metadata["epoch"] == result.selected_epoch and metadata["seed"] == 0
     assert metadata["config"]["lr"] == CONFIG["lr"] and metadata["preset"]["num_classes"] == TARGET_CLASSES
     rows = read_timing_csv(folder / "timing.csv")
-    phases = [r["phase"] for r in rows]
+    main_rows = [r for r in rows if r["variant"] == ""]
+    phases = [r["phase"] for r in main_rows]
     assert phases == (["store_features", "finetune"] if baseline == "store_features" else ["finetune"])
-    finetune_row = rows[-1]
+    finetune_row = main_rows[-1]
     assert float(finetune_row["seconds"]) == pytest.approx(result.train_seconds)
     assert finetune_row["method"] == baseline and finetune_row["budget_s"] == ""
     assert finetune_row["shuffle"] == "True" and finetune_row["run"] == "micro"
     meta = json.loads((folder / "meta.json").read_text())
     assert meta["method"] == baseline and meta["budget_s"] is None and meta["shuffle"] is True
     assert not (folder / "checkpoint.pt").exists()
+
+
+def test_one_epoch_snapshot_is_the_one_epoch_run(runs, micro_data, pretrained, tmp_path):
+    from fastsegm.baselines import finetune
+    from fastsegm.timing import read_timing_csv
+
+    one_epoch = finetune("output_layers", pretrained, train_split(micro_data), tmp_path, TARGET_CLASSES,
+                         config=_config(epochs=1), seed=0, progress=False)
+    folder = runs["output_layers"].model_path.parent
+    snapshot, alone = model_tensors(folder / "one_epoch.pt"), model_tensors(one_epoch.model_path)
+    assert all(torch.equal(snapshot[name], alone[name]) for name in alone)
+    assert json.loads((folder / "one_epoch.meta.json").read_text())["variant"] == "one_epoch"
+    rows = [r for r in read_timing_csv(folder / "timing.csv") if r["variant"] == "one_epoch"]
+    assert [r["phase"] for r in rows] == ["finetune"]
+    assert float(rows[0]["seconds"]) == pytest.approx(runs["output_layers"].state.epoch_rows[0]["train_seconds"])
 
 
 def test_shuffled_epochs_differ_and_repeat_with_the_seed(runs):

@@ -118,3 +118,37 @@ def test_options_dtype_and_empty_predict(generator, two_moons_like):
     model = Falkon(GaussianKernel(1.0), 1e-3, M=20, seed=0, options={"dtype": "float32"}).fit(X, y)
     assert model.centers_.dtype == torch.float32
     assert model.predict(X[:0]).shape == (0,)
+
+
+def test_float64_gram_keeps_cg_convergent():
+    """float32 data, lambda = 1e-5: a float32 K_Mn K_nM makes H indefinite and CG diverge; ours converges."""
+    from fastsegm.kernels.benchmark import tanh_teacher_problem
+    from fastsegm.kernels.conjugate_gradient import conjugate_gradient
+    from fastsegm.kernels.preconditioner import FalkonPreconditioner
+
+    problem = tanh_teacher_problem(3000, 10, 32, seed=0)
+    X, y = problem.X_train, problem.y_train
+    n, sigma, penalty = X.shape[0], 4.0, 1e-5
+    model = Falkon(GaussianKernel(sigma), penalty, M=300, seed=0).fit(X, y)
+    assert float(model.cg_residuals_[-1, 0]) < 0.01 * float(model.cg_residuals_[0, 0])
+    # The float32 product the fit avoids, on the same centres:
+    knm = GaussianKernel(sigma)(X, model.centers_)
+    kmm = GaussianKernel(sigma)(model.centers_.double(), model.centers_.double())
+    hessian32 = (knm.T @ knm).double() / n + penalty * kmm
+    assert float(torch.linalg.eigvalsh(hessian32)[0]) < 0
+    precond = FalkonPreconditioner(kmm, penalty, 1e-5)
+    rhs = precond.apply_t(knm.T.double() @ y.double().unsqueeze(1) / n)
+    _, residuals = conjugate_gradient(lambda v: precond.apply_t(hessian32 @ precond.apply(v)), rhs, 20, 1e-7)
+    assert float(residuals[-1, 0]) > float(residuals[0, 0])
+
+
+def test_gram_accumulator_paths_agree(generator):
+    from fastsegm.kernels.nystrom import GramAccumulator
+
+    blocks = [torch.rand(n, 70, generator=generator, dtype=torch.float64) for n in (5, 33, 64)]
+    exact = sum(b.T @ b for b in blocks)
+    for use_blas, width in ((None, 500), (False, 500), (False, 20)):  # BLAS dsyrk, torch 1 and 4 groups
+        accumulator = GramAccumulator(70, torch.device("cpu"), use_blas=use_blas, group_width=width)
+        for block in blocks:
+            accumulator.add(block)
+        torch.testing.assert_close(accumulator.result(), exact, rtol=1e-13, atol=1e-12)

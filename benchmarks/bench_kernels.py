@@ -1,0 +1,18 @@
+"""Speed benchmark of fastsegm's FALKON (issue 3): the same as `fastsegm bench-kernels`.
+
+Usage:
+    python benchmarks/bench_kernels.py                       # full grid -> results/bench/kernels.csv
+    python benchmarks/bench_kernels.py --quick --out /tmp/kernels.csv
+
+The CSV compares, on the same data and in the same run, fit time, predict time (10k points) and test
+accuracy of this FALKON, scikit-learn Nystroem(M) + RidgeClassifier and a plain-GEMM floor (K_nM and
+K_Mn K_nM), over n in {2k, 10k, 50k}, d in {256, 1024}, M in {500, 1000}, 2 threads, float32, median
+of 3 repeats, with the ratios on the `falkon` rows. See fastsegm/kernels/benchmark.py.
+"""
+
+import sys
+
+from fastsegm.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main(["bench-kernels", *sys.argv[1:]]))
