@@ -18,7 +18,7 @@ from fastsegm.kernels.centers import make_generator, resolve_center_selector
 from fastsegm.kernels.conjugate_gradient import conjugate_gradient
 from fastsegm.kernels.gaussian import GaussianKernel, kernel_from_params
 from fastsegm.kernels.nystrom import nystrom_products
-from fastsegm.kernels.options import FalkonOptions, preconditioner_epsilon
+from fastsegm.kernels.options import FalkonOptions, preconditioner_epsilon, thread_limits
 from fastsegm.kernels.preconditioner import FalkonPreconditioner
 from fastsegm.kernels.validation import check_features, check_fitted, check_targets
 
@@ -89,8 +89,9 @@ class Falkon:
     def fit(self, X: torch.Tensor, Y: torch.Tensor) -> "Falkon":
         """Fit on X (n, d) and targets Y (n,) or (n, k) ({-1, +1} labels or real values).
 
-        Returns self. Raises ValueError for bad shapes, NaN / inf, n = 0, bad hyper-parameters or a
-        failed factorisation (NotFittedError never: fitting resets the model).
+        The kernel blocks use the compute dtype (options, else X's); G, K_MM, the factorisations and
+        CG are float64. Returns self. Raises ValueError for bad shapes, NaN / inf, n = 0, bad
+        hyper-parameters or a failed factorisation.
         """
         options = resolve_options(self.options)
         where = f"{type(self).__name__}.fit"
@@ -100,10 +101,11 @@ class Falkon:
         dtype, device = options.resolve_dtype(X), options.resolve_device(X)
         start = _clock(device)
         indices = self._select_centers(X, targets)
-        centers = X[indices.to(X.device)].to(device=device, dtype=dtype)
+        centers = X.detach()[indices.to(X.device)].to(device=device, dtype=dtype)
         times = {"centers": _clock(device) - start}
         targets = targets.to(dtype=dtype)
-        alpha, residuals = self._solve(X, targets, centers, indices, options, dtype, times)
+        with thread_limits(options.threads), torch.no_grad():
+            alpha, residuals = self._solve(X, targets, centers, indices, options, dtype, times)
         times["total"] = _clock(device) - start
         self.centers_ = centers
         self.center_indices_ = indices
@@ -148,19 +150,25 @@ class Falkon:
         check_features(X, f"{type(self).__name__}.predict", allow_empty=True,
                        n_features=self.n_features_in_, check_finite=options.check_finite)
         centers = self.centers_
-        device, dtype = centers.device, centers.dtype
-        m, k = self.alpha_.shape
-        n, d = X.shape
-        alpha = self.alpha_.to(dtype)
-        scores = torch.empty(n, k, dtype=dtype, device=device)
+        n, k = X.shape[0], self.alpha_.shape[1]
+        alpha = self.alpha_.to(centers.dtype)
+        scores = torch.empty(n, k, dtype=centers.dtype, device=centers.device)
         if n:
-            itemsize = centers.element_size()
-            rows = options.block_rows_for((m + d + 2 + k) * itemsize, (m * (d + 2) + m * k) * itemsize, n)
-            kernel_rows = self.kernel.blocks(centers, rows)
-            for start in range(0, n, rows):
-                stop = min(start + rows, n)
-                torch.mm(kernel_rows(X[start:stop]), alpha, out=scores[start:stop])
+            with thread_limits(options.threads), torch.no_grad():
+                self._predict_blocks(X, alpha, scores, options)
         return scores[:, 0] if self.y_ndim_ == 1 else scores
+
+    def _predict_blocks(self, X: torch.Tensor, alpha: torch.Tensor, scores: torch.Tensor,
+                        options: FalkonOptions) -> None:
+        """scores[rows] = k(X[rows], C) alpha, block by block."""
+        centers = self.centers_
+        (n, d), (m, k) = X.shape, alpha.shape
+        itemsize = centers.element_size()
+        rows = options.block_rows_for((m + d + 2 + k) * itemsize, (m * (d + 2) + m * k) * itemsize, n)
+        kernel_rows = self.kernel.blocks(centers, rows)
+        for start in range(0, n, rows):
+            stop = min(start + rows, n)
+            torch.mm(kernel_rows(X[start:stop]), alpha, out=scores[start:stop])
 
     # -------------------------------------------------------- serialisation
     def get_params(self) -> dict[str, Any]:

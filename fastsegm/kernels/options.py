@@ -7,8 +7,9 @@ result beyond floating-point rounding.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-from typing import Any
+from typing import Any, Iterator
 
 import torch
 
@@ -30,6 +31,8 @@ class FalkonOptions:
         data themselves are not counted: they belong to the caller.
     block_rows: force the number of rows per kernel block (still bounded by the memory cap);
         None picks `preferred_block_rows` or fewer.
+    threads: CPU threads of torch and of the BLAS library (scipy's dsyrk) during fit / predict,
+        restored afterwards; None leaves both as they are (torch.set_num_threads, threadpoolctl).
     cg_tolerance: CG stops when every column's residual norm falls below it (SPEC.md: 1e-7).
     check_finite: reject NaN / inf inputs (one cheap pass over the data).
     progress: show a tqdm bar over the kernel blocks (off by default: the Minibootstrap fits
@@ -40,7 +43,8 @@ class FalkonOptions:
     dtype: str | torch.dtype | None = None
     max_memory_bytes: int = 1 << 30
     block_rows: int | None = None
-    preferred_block_rows: int = 4096
+    preferred_block_rows: int = 8192
+    threads: int | None = None
     cg_tolerance: float = 1e-7
     check_finite: bool = True
     progress: bool = False
@@ -96,6 +100,28 @@ class FalkonOptions:
         if unknown:
             raise ValueError(f"unknown FalkonOptions field(s) {unknown}; known: {sorted(known)}")
         return cls(**values)
+
+
+@contextlib.contextmanager
+def thread_limits(threads: int | None) -> Iterator[None]:
+    """Run the block with `threads` torch and BLAS threads (None: unchanged), then restore them."""
+    if threads is None:
+        yield
+        return
+    if int(threads) < 1:
+        raise ValueError(f"FalkonOptions.threads must be >= 1 or None, got {threads!r}")
+    previous = torch.get_num_threads()
+    torch.set_num_threads(int(threads))
+    try:
+        try:
+            from threadpoolctl import threadpool_limits
+        except ImportError:  # BLAS threads stay as they are; torch's are still set
+            yield
+        else:
+            with threadpool_limits(limits=int(threads), user_api="blas"):
+                yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def preconditioner_epsilon(dtype: torch.dtype) -> float:

@@ -152,3 +152,18 @@ def test_gram_accumulator_paths_agree(generator):
         for block in blocks:
             accumulator.add(block)
         torch.testing.assert_close(accumulator.result(), exact, rtol=1e-13, atol=1e-12)
+
+
+def test_threads_option_is_applied_and_restored(generator, two_moons_like, monkeypatch):
+    X, y = two_moons_like(200, 3, generator)
+    before = torch.get_num_threads()
+    seen = []
+    original = Falkon._solve
+    monkeypatch.setattr(Falkon, "_solve", lambda self, *args: seen.append(torch.get_num_threads()) or
+                        original(self, *args))
+    model = Falkon(GaussianKernel(1.0), 1e-3, M=20, seed=0, options=FalkonOptions(threads=1)).fit(X, y)
+    assert seen == [1] and torch.get_num_threads() == before
+    model.predict(X)
+    assert torch.get_num_threads() == before
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        Falkon(GaussianKernel(1.0), 1e-3, M=20, options=FalkonOptions(threads=0)).fit(X, y)

@@ -21,7 +21,8 @@ epochs:
   ho3d: {full: 1, output_layers: 6, store_features: 6}
 # A resumable checkpoint every this many iterations (an epoch is 11320 / 20156 iterations).
 checkpoint_every: 2000
-# Budgets (seconds of training clock) of the trade-off curves (Fig. 6, 7). The paper does not list
+# Budgets (seconds of training clock) of the trade-off curves (Fig. 6, 7), for the workflow to pass
+# as `--time-budget`. The paper does not list
 # them; its text quotes ~20 s (Ours at n_B = 2), ~50-75 s (full matching Ours) and 1 minute, so the
 # curve is sampled from 15 s to 8 minutes on a doubling grid.
 time_budgets: [15, 30, 60, 120, 240, 480]
