@@ -34,7 +34,8 @@ class RunState:
     training clock (steps only); store_seconds: the stored-map pass (store_features); epoch_rows:
     one dict per completed epoch (epoch, iteration, train_seconds, loss, mAPs); best_epoch /
     best_score: the selected epoch so far; budgets_done: {budget: {train_seconds, iteration,
-    images}}; one_epoch: the same for the one-epoch snapshot; loss_sum / loss_count: the running epoch's loss average; images_seen: images trained on."""
+    images}}; one_epoch: the same for the one-epoch snapshot; loss_sum / loss_count: the running
+    epoch's loss average; images_seen: images trained on; resumed_from: steps it was resumed at."""
 
     step: int = 0
     epoch: int = 0

@@ -95,7 +95,8 @@ class Falkon:
         """
         options = resolve_options(self.options)
         where = f"{type(self).__name__}.fit"
-        check_features(X, where, check_finite=options.check_finite)
+        # X's NaN / inf check happens on the row norms inside the kernel blocks (no extra pass).
+        check_features(X, where, check_finite=False)
         targets = check_targets(Y, X.shape[0], where, check_finite=options.check_finite)
         self._check_hyperparameters()
         dtype, device = options.resolve_dtype(X), options.resolve_device(X)
@@ -148,7 +149,7 @@ class Falkon:
         check_fitted(self, "alpha_")
         options = resolve_options(self.options)
         check_features(X, f"{type(self).__name__}.predict", allow_empty=True,
-                       n_features=self.n_features_in_, check_finite=options.check_finite)
+                       n_features=self.n_features_in_, check_finite=False)  # checked per block
         centers = self.centers_
         n, k = X.shape[0], self.alpha_.shape[1]
         alpha = self.alpha_.to(centers.dtype)
@@ -165,7 +166,8 @@ class Falkon:
         (n, d), (m, k) = X.shape, alpha.shape
         itemsize = centers.element_size()
         rows = options.block_rows_for((m + d + 2 + k) * itemsize, (m * (d + 2) + m * k) * itemsize, n)
-        kernel_rows = self.kernel.blocks(centers, rows)
+        kernel_rows = self.kernel.blocks(centers, rows, check_finite=options.check_finite,
+                                         where=f"{type(self).__name__}.predict")
         for start in range(0, n, rows):
             stop = min(start + rows, n)
             torch.mm(kernel_rows(X[start:stop]), alpha, out=scores[start:stop])

@@ -1,10 +1,15 @@
 """The Gaussian kernel k(x, x') = exp(-||x - x'||^2 / (2 sigma^2)), one GEMM per block of rows.
 
 The exponent -gamma ||x - y||^2 (gamma = 1 / (2 sigma^2)) is produced by the GEMM itself, with two
-extra columns: [x, -gamma ||x||^2, 1] . [2 gamma y, 1, -gamma ||y||^2]. A block then costs the GEMM,
-a clamp at 0 (rounding can make a tiny distance negative, and k must stay <= 1) and the exp, which
-can write straight into a float64 buffer: three passes over the block instead of six for
-"GEMM, add row and column norms, clamp, exp, convert".
+extra columns: [x, -gamma ||x||^2, 1] . [2 gamma y, 1, -gamma ||y||^2]. A block then costs the GEMM
+and one exp, which can write straight into a float64 buffer: two passes over the block instead of
+five for "GEMM, add row and column norms, exp, convert" (each pass is also a thread
+synchronisation, which costs a scheduler tick on a loaded machine). Rounding can make the exponent
+of a near-duplicate pair slightly positive: k is then 1 + O(eps gamma (||x||^2 + ||y||^2)), within
+the rounding error of every other entry, so no clamp pass is spent on it.
+
+The squared row norms are computed anyway, and a row with a NaN or inf has a non-finite norm: the
+blocks check them (b values) instead of a separate pass over X.
 """
 
 from __future__ import annotations
@@ -31,9 +36,10 @@ class GaussianKernel:
             raise ValueError(f"GaussianKernel: sigma must be a positive finite number, got {self.sigma!r}")
         return 1.0 / (2.0 * sigma * sigma)
 
-    def blocks(self, Y: torch.Tensor, max_rows: int, out_dtype: torch.dtype | None = None) -> "KernelBlocks":
+    def blocks(self, Y: torch.Tensor, max_rows: int, out_dtype: torch.dtype | None = None,
+               check_finite: bool = False, where: str = "kernel") -> "KernelBlocks":
         """A reusable evaluator of kernel rows k(X_block, Y) for blocks of up to `max_rows` rows."""
-        return KernelBlocks(self, Y, max_rows, out_dtype)
+        return KernelBlocks(self, Y, max_rows, out_dtype, check_finite, where)
 
     def __call__(self, X: torch.Tensor, Y: torch.Tensor, block_rows: int = 2048) -> torch.Tensor:
         """The full kernel matrix k(X, Y).
@@ -69,21 +75,21 @@ class KernelBlocks:
     """k(X_block, Y) for a fixed Y, with buffers allocated once.
 
     Takes: the kernel; Y (m, d) whose dtype and device the GEMM uses; `max_rows` per block;
-    `out_dtype` of the returned rows (default Y's, e.g. float64 for float32 data).
+    `out_dtype` of the returned rows (default Y's, e.g. float64 for float32 data); `check_finite`
+    (raise ValueError naming `where` when a row of X holds NaN / inf, or overflows its norm).
     Calling it on X_block (b <= max_rows, d), on any device or dtype, returns a (b, m) view of an
     internal buffer, valid until the next call.
     """
 
     def __init__(self, kernel: GaussianKernel, Y: torch.Tensor, max_rows: int,
-                 out_dtype: torch.dtype | None = None) -> None:
+                 out_dtype: torch.dtype | None = None, check_finite: bool = False, where: str = "kernel") -> None:
         gamma = kernel.gamma
         m, d = Y.shape
-        self.d = d
+        self.d, self.gamma, self.check_finite, self.where = d, gamma, check_finite, where
         self.columns = torch.empty(m, d + 2, dtype=Y.dtype, device=Y.device)
         torch.mul(Y, 2.0 * gamma, out=self.columns[:, :d])
         self.columns[:, d] = 1.0
-        self.columns[:, d + 1] = torch.linalg.vector_norm(Y, dim=1).square_().mul_(-gamma)
-        self.gamma = gamma
+        self.columns[:, d + 1] = torch.einsum("ij,ij->i", Y, Y).mul_(-gamma)
         self.rows = torch.empty(max_rows, d + 2, dtype=Y.dtype, device=Y.device)
         self.rows[:, d + 1] = 1.0
         self.exponent = torch.empty(max_rows, m, dtype=Y.dtype, device=Y.device)
@@ -95,9 +101,13 @@ class KernelBlocks:
         b, d = X_block.shape[0], self.d
         rows = self.rows[:b]
         rows[:, :d].copy_(X_block, non_blocking=True)  # also moves / converts the block
-        torch.linalg.vector_norm(rows[:, :d], dim=1, out=rows[:, d]).square_().mul_(-self.gamma)
+        same = X_block.device == rows.device and X_block.dtype == rows.dtype and X_block.is_contiguous()
+        source = X_block if same else rows[:, :d]
+        squared = torch.einsum("ij,ij->i", source, source)
+        if self.check_finite and not bool(torch.isfinite(squared).all()):
+            raise ValueError(f"{self.where}: X contains NaN or inf values (or a row whose squared norm overflows)")
+        torch.mul(squared, -self.gamma, out=rows[:, d])
         exponent = torch.mm(rows, self.columns.T, out=self.exponent[:b])
-        exponent.clamp_(max=0.0)
         return torch.exp(exponent, out=self.out[:b])
 
 

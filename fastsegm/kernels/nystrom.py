@@ -127,7 +127,8 @@ def nystrom_products(kernel, X: torch.Tensor, centers: torch.Tensor, Y: torch.Te
     rows = options.block_rows_for(row_bytes, fixed, n)
     gram = GramAccumulator(m, device)
     cross = torch.zeros(m, k, dtype=torch.float64, device=device)
-    kernel_rows = kernel.blocks(centers, rows, out_dtype=torch.float64)
+    kernel_rows = kernel.blocks(centers, rows, out_dtype=torch.float64, check_finite=options.check_finite,
+                                where="Falkon.fit")
     for start in tqdm(range(0, n, rows), total=math.ceil(n / rows), desc="kernel blocks", leave=False,
                       disable=not options.progress):
         stop = min(start + rows, n)

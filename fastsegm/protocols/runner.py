@@ -107,6 +107,7 @@ class ProtocolRunner:
                  identity: Mapping[str, Any]) -> PassRecord:
         from fastsegm.features.extract import extract_features
 
+        n_B_max = self._served_n_B_max(Path(cache_dir), n_B_max)
         manifest = extract_features(
             self.model, self.taps, self.dataset, cache_dir, n_B_max=n_B_max, BS=int(self.settings["BS"]),
             seed=self.seed, modules=step.modules, proposals=step.proposals, classes=self.classes,
@@ -118,6 +119,21 @@ class ProtocolRunner:
                           n_images=int(timing.get("n_images", manifest.num_images)),
                           device=timing.get("device"), bytes_per_image=float(manifest.bytes_per_image),
                           content_digest=short_digest([shard["sha256"] for shard in manifest.shards]))
+
+    def _served_n_B_max(self, cache_dir: Path, n_B_max: int) -> int:
+        """The n_B_max to ask for: a complete cache made for a larger sweep (same BS) serves a
+        smaller one (sampling without replacement), so its own n_B_max is asked and
+        `extract_features` checks every other setting and returns it as it is."""
+        from fastsegm.features.cache import MANIFEST_NAME, CacheManifest
+
+        if not (cache_dir / MANIFEST_NAME).is_file():
+            return n_B_max
+        existing = CacheManifest.load(cache_dir)
+        held = existing.config.get("n_B_max")
+        if existing.complete and isinstance(held, int) and held > n_B_max \
+                and existing.config.get("BS") == int(self.settings["BS"]):
+            return held
+        return n_B_max
 
     def run_shared(self, n_B_max: int) -> list[PassRecord]:
         """Run the passes before the first fit at `n_B_max`; returns (and keeps) their records."""

@@ -84,8 +84,8 @@ def test_memory_cap_bounds_blocks_without_changing_results(generator, two_moons_
     block_sizes = []
     original = GaussianKernel.blocks
     monkeypatch.setattr(GaussianKernel, "blocks",
-                        lambda self, Y, max_rows, out_dtype=None: block_sizes.append(max_rows) or
-                        original(self, Y, max_rows, out_dtype))
+                        lambda self, Y, max_rows, *args, **kwargs: block_sizes.append(max_rows) or
+                        original(self, Y, max_rows, *args, **kwargs))
     cap = 200_000  # the 5 M^2 float64 matrices take 100 kB: about 110 rows of kernel blocks fit beside them
     capped = Falkon(GaussianKernel(1.0), 1e-2, M=50, seed=0, options=FalkonOptions(max_memory_bytes=cap)).fit(X, y)
     assert 50 < block_sizes[0] < 200

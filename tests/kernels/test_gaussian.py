@@ -15,10 +15,13 @@ def test_matches_slow_reference_and_is_blocked(generator, slow_gaussian_kernel):
 
 
 def test_diagonal_is_one_and_values_bounded(generator):
-    X = torch.randn(50, 8, generator=generator) * 30  # large norms: the expansion loses precision
+    """Large norms: the expansion rounds, k(x, x) = 1 within eps * gamma * 4 ||x||^2 (here ~1e-4)."""
+    X = torch.randn(50, 8, generator=generator) * 30
     K = GaussianKernel(5.0)(X, X)
-    assert float(K.max()) <= 1.0
-    torch.testing.assert_close(K.diagonal(), torch.ones(50), atol=1e-3, rtol=0)
+    assert float(K.min()) >= 0.0 and float(K.max()) <= 1.0 + 2e-4
+    torch.testing.assert_close(K.diagonal(), torch.ones(50), atol=2e-4, rtol=0)
+    K64 = GaussianKernel(5.0)(X.double(), X.double())
+    torch.testing.assert_close(K64.diagonal(), torch.ones(50, dtype=torch.float64), atol=1e-12, rtol=0)
 
 
 def test_float32_close_to_float64(generator):

@@ -41,7 +41,8 @@ epochs:
 checkpoint_every: 100
 # Budgets (seconds of training clock) of the trade-off curves, for the workflow to pass as
 # `--time-budget 1,2,5,10` (a run without that flag selects epochs instead). Ours trains in a few
-# seconds after acquisition at this scale (~4 s at n_B = 2 in a first tiny run), and a step of full / output layers / store features takes about
-# 0.13 / 0.05 / 0.04 s on one core, so 1-10 s span "a few dozen steps" to "about one epoch of
-# output layers"; a doubling-ish grid gives the curve's shape in 4 points.
+# seconds after acquisition at this scale (~4 s at n_B = 2 in a first tiny run), and a step of
+# full / output layers / store features takes about 0.13 / 0.05 / 0.04 s of one core, so 1-10 s span
+# "a few dozen steps" to "about one epoch of output layers": the curves cross Ours' time inside the
+# grid, and 4 points give their shape at ~35 s of training per dataset and baseline set.
 time_budgets: [1, 2, 5, 10]

@@ -1,0 +1,148 @@
+"""train_protocol: one shared pass per trial, Serial's per-n_B second pass, timing rows, model files."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from fastsegm.cli import main
+from fastsegm.features.cache import load_cache
+from fastsegm.heads import load_online_modules
+from fastsegm.models.model_file import load_model_file
+from fastsegm.protocols.train import sha256_file, train_protocol
+from fastsegm.timing import TIMING_COLUMNS, read_timing_csv
+
+N_B = [2, 3]
+
+
+def _train(micro, out, protocol="ours", seed=0, trial=0, **kwargs):
+    return train_protocol(protocol, micro.pretrained, "synth_ycbv", micro.data("synth_ycbv"),
+                          micro.split("synth_ycbv", "train"), micro.method_config, trial, seed, kwargs.pop("n_B", N_B),
+                          out, run="micro", progress=False, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def trained(micro, tmp_path_factory):
+    base = tmp_path_factory.mktemp("train")
+    torch.set_num_threads(1)
+    return {protocol: (base / protocol, _train(micro, base / protocol, protocol))
+            for protocol in ("ours", "ours_serial", "oos")}
+
+
+def _rows(out):
+    return read_timing_csv(out / "timing.csv")
+
+
+def test_ours_extracts_once_for_the_whole_sweep(trained, micro):
+    out, paths = trained["ours"]
+    assert paths == [out / "model_nB2.pt", out / "model_nB3.pt"]
+    rows = _rows(out)
+    extraction = [r for r in rows if r["phase"] == "extraction"]
+    assert len(extraction) == 1 and extraction[0]["n_B"] == "" and int(extraction[0]["n_images"]) == 10
+    for n_B in ("2", "3"):
+        assert {r["phase"] for r in rows if r["n_B"] == n_B} == {"statistics", "rpn", "detection", "segmentation"}
+    assert {(r["run"], r["dataset"], r["method"], r["variant"], r["trial"], r["seed"], r["shuffle"]) for r in rows} \
+        == {("micro", "synth_ycbv", "ours", "", "0", "0", "True")}
+    assert [p.name for p in (out / "cache").iterdir()] == ["extraction_rpn-detection-segmentation"]
+    with open(out / "timing.csv", encoding="utf-8") as handle:
+        assert handle.readline().strip().split(",") == list(TIMING_COLUMNS)
+
+
+def test_model_files_carry_what_predict_and_report_need(trained, micro):
+    out, paths = trained["ours"]
+    model_file = load_model_file(paths[1], expected_kind="kernel_heads")
+    metadata = model_file.metadata["metadata"]
+    assert metadata["meta"] == {"run": "micro", "dataset": "synth_ycbv", "method": "ours", "variant": None,
+                                "trial": 0, "seed": 0, "n_B": 3, "budget_s": None, "shuffle": True}
+    assert metadata["pretrained_model"] == str(micro.pretrained)
+    assert metadata["pretrained_sha256"] == sha256_file(micro.pretrained)
+    assert metadata["use_online_rpn"] is True and metadata["proposals_at_test"] == "online"
+    assert metadata["config"]["BS"] == 50 and metadata["seed"] == 0 and metadata["provenance"]["seed"] == 0
+    phases = metadata["phases"]
+    assert metadata["train_time_s"] == pytest.approx(sum(phases.values()))
+    assert metadata["after_acquisition_s"] == pytest.approx(sum(phases.values()) - phases["extraction"])
+    rows = {r["phase"]: float(r["seconds"]) for r in _rows(out) if r["n_B"] in ("", "3")}
+    assert rows == pytest.approx(phases)
+    modules = load_online_modules(paths[1])
+    assert modules.rpn is not None and modules.config["seed"] == 0 and modules.config["rpn"]["M"] == 100
+
+
+def test_serial_second_pass_runs_per_n_B_on_the_online_rpn_with_gt(trained):
+    out, _ = trained["ours_serial"]
+    rows = _rows(out)
+    assert [(r["phase"], r["n_B"]) for r in rows if r["phase"].startswith("extraction")] == \
+        [("extraction", ""), ("extraction_serial", "2"), ("extraction_serial", "3")]
+    caches = sorted(p.name for p in (out / "cache").iterdir())
+    assert caches[0] == "extraction_rpn" and len(caches) == 3
+    assert all(name.startswith("extraction_serial_detection-segmentation_nB") for name in caches[1:])
+    manifest, tensors = load_cache(out / "cache" / caches[1])
+    assert manifest.config["proposals"] == "online" and manifest.config["modules"] == ["detection", "segmentation"]
+    # The GT boxes are appended to the On-line RPN's proposals: every GT is a positive of its class.
+    positives = torch.bincount(tensors["detection.pos_class"].long(), minlength=8)
+    instances = torch.bincount(tensors["gt.label"].long(), minlength=8)
+    assert bool((positives >= instances).all()) and int(instances.sum()) > 0
+    _, ours = load_cache(trained["ours"][0] / "cache" / "extraction_rpn-detection-segmentation")
+    assert not torch.equal(ours["detection.box"], tensors["detection.box"])  # other proposals
+    assert {r["phase"] for r in rows if r["n_B"] == "3"} == {"extraction_serial", "statistics", "rpn",
+                                                             "detection", "segmentation"}
+
+
+def test_oos_keeps_the_pretrained_rpn(trained):
+    out, paths = trained["oos"]
+    assert "rpn" not in {r["phase"] for r in _rows(out)}
+    metadata = load_model_file(paths[0]).metadata["metadata"]
+    assert metadata["use_online_rpn"] is False and metadata["proposals_at_test"] == "pretrained"
+    assert load_online_modules(paths[0]).rpn is None
+    manifest, _ = load_cache(out / "cache" / "extraction_detection-segmentation")
+    assert manifest.config["modules"] == ["detection", "segmentation"]
+
+
+def test_each_trial_extracts_with_its_seed_and_a_rerun_reuses_the_cache(micro, tmp_path, trained):
+    out, _ = trained["ours"]
+    cache = "cache/extraction_rpn-detection-segmentation"
+    _train(micro, tmp_path / "trial1", seed=1, trial=1, n_B=[3])
+    first, _ = load_cache(out / cache)
+    other, _ = load_cache(tmp_path / "trial1" / cache)
+    assert [s["sha256"] for s in first.shards] != [s["sha256"] for s in other.shards]
+    before = (tmp_path / "trial1" / cache / "manifest.json").stat().st_mtime_ns
+    _train(micro, tmp_path / "trial1", seed=1, trial=1, n_B=[2])
+    assert (tmp_path / "trial1" / cache / "manifest.json").stat().st_mtime_ns == before
+    assert [r["seconds"] for r in _rows(tmp_path / "trial1") if r["phase"] == "extraction"] == \
+        [str(other.timing["seconds"])]
+
+
+def test_no_shuffle_variant_is_labelled_and_changes_the_negatives(micro, tmp_path, trained):
+    paths = _train(micro, tmp_path / "no_shuffle", shuffle=False, n_B=[3],
+                   cache_dir=trained["ours"][0] / "cache")
+    metadata = load_model_file(paths[0]).metadata["metadata"]
+    assert metadata["meta"]["variant"] == "no_shuffle" and metadata["meta"]["shuffle"] is False
+    assert {(r["variant"], r["shuffle"]) for r in _rows(tmp_path / "no_shuffle")} == {("no_shuffle", "False")}
+    shuffled = load_model_file(trained["ours"][1][1]).tensors
+    unshuffled = load_model_file(paths[0]).tensors
+    assert any(not torch.equal(shuffled[name], unshuffled[name]) for name in shuffled if "classifier" in name)
+
+
+@pytest.mark.parametrize("change, error, message", [
+    ({"protocol": "ours-serial"}, ValueError, "unknown protocol 'ours-serial'"),
+    ({"model": "missing.pt"}, FileNotFoundError, "missing.pt does not exist"),
+    ({"split": "missing.txt"}, FileNotFoundError, "split file .*missing.txt does not exist"),
+    ({"n_B": [0]}, ValueError, "n_B values must be positive integers"),
+    ({"trial": -1}, ValueError, "trial must be an integer >= 0"),
+    ({"dataset": "synth_nothing"}, (ValueError, FileNotFoundError), "synth_nothing"),
+])
+def test_bad_inputs_are_named(micro, tmp_path, change, error, message):
+    args = {"protocol": "ours", "model": micro.pretrained, "dataset": "synth_ycbv",
+            "split": micro.split("synth_ycbv", "train"), "n_B": [2], "trial": 0}
+    args.update({k: (tmp_path / v if k in ("model", "split") else v) for k, v in change.items()})
+    with pytest.raises(error, match=message):
+        train_protocol(args["protocol"], args["model"], args["dataset"], micro.data("synth_ycbv"), args["split"],
+                       micro.method_config, args["trial"], 0, args["n_B"], tmp_path / "out", progress=False)
+
+
+def test_cli_prints_bad_input_without_traceback(micro, tmp_path, capsys):
+    code = main(["-q", "train", "--protocol", "nope", "--model", str(micro.pretrained), "--dataset", "synth_ycbv",
+                 "--root", str(micro.data("synth_ycbv")), "--split", str(micro.split("synth_ycbv", "train")),
+                 "--trial", "0", "--seed", "0", "--out", str(tmp_path)])
+    assert code == 2 and "fastsegm train: error: unknown protocol 'nope'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "--protocol", "ours", "--n-b", "2,x"])

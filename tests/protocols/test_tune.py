@@ -1,0 +1,58 @@
+"""fastsegm tune: a grid on the validation split, the chosen values in a file training reads."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from fastsegm.protocols.method_config import load_method_config, resolve_protocol_config
+from fastsegm.protocols.runner import ProtocolRunner
+from fastsegm.protocols.tune import tune_protocol
+
+from .conftest import run_cli
+
+
+def test_tune_writes_the_grid_and_the_best_values(micro, tmp_path, monkeypatch):
+    fits = []
+    original = ProtocolRunner._fit
+
+    def counting_fit(self, modules, *args, **kwargs):
+        fits.append(list(modules))
+        return original(self, modules, *args, **kwargs)
+
+    monkeypatch.setattr(ProtocolRunner, "_fit", counting_fit)
+    out = tmp_path / "tune"
+    run_cli("tune", "--protocol", "ours", "--model", micro.pretrained, "--dataset", "synth_ycbv",
+            "--root", micro.data("synth_ycbv"), "--train-split", micro.split("synth_ycbv", "train"),
+            "--val-split", micro.split("synth_ycbv", "val"), "--config", micro.method_config, "--seed", "0",
+            "--n-b", "2", "--sigma", "4,20", "--lambda", "1e-3", "--modules", "segmentation", "--out", out)
+    # Only the module being tuned is refitted: RPN and detection are fitted once.
+    assert fits == [["rpn", "detection", "segmentation"], ["segmentation"]]
+    with open(out / "tune.csv", newline="", encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(r["module"], float(r["sigma"]), float(r["lambda"])) for r in rows] == \
+        [("segmentation", 4.0, 1e-3), ("segmentation", 20.0, 1e-3)]
+    assert sum(r["selected"] == "True" for r in rows) == 1
+    chosen = next(r for r in rows if r["selected"] == "True")
+    assert float(chosen["mAP50_segm"]) == max(float(r["mAP50_segm"]) for r in rows)
+    settings = resolve_protocol_config(load_method_config([micro.method_config, out / "best.yaml"]),
+                                       "synth_ycbv", "ours")
+    assert settings["heads"]["segmentation"]["sigma"] == float(chosen["sigma"])
+    assert settings["heads"]["segmentation"]["M"] == 100  # the base config still applies
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"sigmas": [0.0]}, "sigma grid values must be positive"),
+    ({"lambdas": []}, "the lambda grid is empty"),
+    ({"modules": ["rpn"], "protocol": "oos"}, r"fits \['detection', 'segmentation'\]; cannot tune \['rpn'\]"),
+    ({"val_split": "missing.txt"}, "validation split file .*missing.txt does not exist"),
+])
+def test_bad_tune_requests_are_named(micro, tmp_path, change, message):
+    args = {"protocol": "ours", "sigmas": [5.0], "lambdas": [1e-3], "modules": None,
+            "val_split": micro.split("synth_ycbv", "val")}
+    args.update({k: (tmp_path / v if k == "val_split" else v) for k, v in change.items()})
+    with pytest.raises((ValueError, FileNotFoundError), match=message):
+        tune_protocol(args["protocol"], micro.pretrained, "synth_ycbv", micro.data("synth_ycbv"),
+                      micro.split("synth_ycbv", "train"), args["val_split"], micro.method_config, 0, 2,
+                      args["sigmas"], args["lambdas"], tmp_path / "out", modules=args["modules"], progress=False)
