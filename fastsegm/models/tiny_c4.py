@@ -6,7 +6,9 @@ The shape of the paper's R-50-C4 network at a fraction of its cost:
 - one feature level with 5 sizes x 3 ratios = 15 anchor types (sizes 16-80 px for objects of about
   15-80 px; the anchor-type index is `ratio_index * 5 + size_index`, torchvision's order);
 - a "res5" bottleneck block (stride 2) shared by the box and the mask head (`fastsegm.models.c4`):
-  box head = RoIAlign 8x8 -> res5 -> 4x4 -> global average pool -> F_d (`head_width`-d);
+  box head = RoIAlign 8x8 -> res5 -> 4x4 -> fully connected + ReLU -> F_d (`head_width`-d)
+  (`box_head="pool"`: a global average pool as in R-50-C4 instead; on the synthetic FEATURE-TASK
+  it learned the classes more slowly: RoI classifier val loss 0.68 vs 0.61 after 300 steps);
   mask head = RoIAlign 14x14 -> res5 -> 7x7 -> 2x2 deconvolution + ReLU -> F_s
   (14 x 14 x `mask_width`) -> 1x1 per-class logits.
 GroupNorm everywhere: the network is trained from scratch with a few images per batch, where
@@ -90,7 +92,7 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
                   aspect_ratios: Sequence[float] = TINY_ASPECT_RATIOS, min_size: int = 120,
                   max_size: int = 160, box_pool_size: int = 8, rpn_post_nms_top_n_train: int = 500,
                   box_batch_size_per_image: int = 128, box_detections_per_img: int = 100,
-                  roi_align: str = "grid", box_head: str = "pool") -> tuple[MaskRCNN, FeatureTaps]:
+                  roi_align: str = "grid", box_head: str = "flatten") -> tuple[MaskRCNN, FeatureTaps]:
     """A randomly initialised tiny C4 Mask R-CNN and its feature taps.
 
     num_classes: including background. width: backbone / RPN channels (C_r). head_width: res5
@@ -100,7 +102,8 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
     The test-mode proposal selection is SPEC.md's (pre-NMS 1000, NMS 0.7, post-NMS 300); training
     samples fewer proposals and RoIs than torchvision's defaults because the images hold few objects.
     roi_align: "grid" (`GridRoIAlign`) or "torchvision" (`MultiScaleRoIAlign`, sampling_ratio 1).
-    Raises ValueError for an unknown roi_align, or widths GroupNorm (8 groups) cannot split.
+    box_head: "flatten" (res5 -> fully connected + ReLU) or "pool" (res5 -> global average pool).
+    Raises ValueError for an unknown roi_align / box_head, or widths GroupNorm (8 groups) cannot split.
     """
     if roi_align not in ("grid", "torchvision"):
         raise ValueError(f"tiny_c4: roi_align must be 'grid' or 'torchvision', got {roi_align!r}")

@@ -167,3 +167,10 @@ def test_threads_option_is_applied_and_restored(generator, two_moons_like, monke
     assert torch.get_num_threads() == before
     with pytest.raises(ValueError, match="threads must be >= 1"):
         Falkon(GaussianKernel(1.0), 1e-3, M=20, options=FalkonOptions(threads=0)).fit(X, y)
+
+
+def test_inputs_that_require_grad(generator, two_moons_like):
+    X, y = two_moons_like(100, 3, generator)
+    model = Falkon(GaussianKernel(1.0), 1e-3, M=20, seed=0).fit(X.clone().requires_grad_(), y)
+    scores = model.predict(X.clone().requires_grad_())
+    assert not scores.requires_grad and not model.centers_.requires_grad

@@ -60,14 +60,19 @@ def test_tiny_c4_runs_in_train_and_eval_mode_and_taps_have_documented_shapes():
     assert get_submodule(model, taps.box_predictor).cls_score.out_features == 4
 
 
-def test_tiny_c4_with_torchvision_roi_align_builds_and_runs():
+def test_tiny_c4_variants_build_and_run():
     torch.manual_seed(0)
-    model, _ = build_preset("tiny_c4", 3, roi_align="torchvision", **MICRO_OPTIONS)
+    model, taps = build_preset("tiny_c4", 3, roi_align="torchvision", box_head="pool", **MICRO_OPTIONS)
     model.train()
+    seen = _capture(model, taps)
     losses = model([torch.rand(3, 64, 96)], _targets(64, 96))
     assert torch.isfinite(sum(losses.values()))
+    assert seen["box"][0].shape[1] == MICRO_OPTIONS["head_width"]
+    assert seen["mask"][0].shape[1:] == (MICRO_OPTIONS["mask_width"], 14, 14)
     with pytest.raises(ValueError, match="roi_align"):
         build_preset("tiny_c4", 3, roi_align="bilinear")
+    with pytest.raises(ValueError, match="box_head"):
+        build_preset("tiny_c4", 3, box_head="mlp")
 
 
 @pytest.mark.parametrize("name, expected", [
