@@ -2,7 +2,8 @@
 
 C4 (Detectron's name): one feature level (the end of res4, or the tiny backbone), an RPN with all
 anchor types at that level, and a "res5" stage shared by the two RoI heads:
-- box head: RoIAlign -> res5 -> global average pool -> F_d (R, C_d) -> `FastRCNNPredictor`;
+- box head: RoIAlign -> res5 -> global average pool (R-50-C4; or a fully connected layer,
+  `FlattenedBoxHead`) -> F_d (R, C_d) -> `FastRCNNPredictor`;
 - mask head: RoIAlign 14x14 -> res5 (7x7) -> `MaskRCNNPredictor` (2x2 deconvolution + ReLU = F_s,
   (R, C_s, 14, 14), then the per-class 1x1 logits).
 Sharing res5 (one module instance used as `box_head.res5` and as `mask_head`) is what the paper's

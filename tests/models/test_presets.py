@@ -11,7 +11,7 @@ from torchvision.models.detection import MaskRCNN
 from fastsegm.models import PRESETS, build_preset, get_submodule, register_preset
 from fastsegm.models.presets import preset_record
 
-from conftest import MICRO_OPTIONS
+from model_fixtures import MICRO_OPTIONS
 
 
 def _capture(model, taps):

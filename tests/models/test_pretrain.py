@@ -13,7 +13,7 @@ from fastsegm.models import PretrainConfig, load_model_file, load_pretrained
 from fastsegm.models.pretrain import checkpoint_path, learning_rate, pretrain
 from fastsegm.models.pretrain_data import EpochOrder, training_pair
 
-from conftest import MICRO_OPTIONS
+from model_fixtures import MICRO_OPTIONS
 
 MICRO_RUN = dict(preset_options=MICRO_OPTIONS, batch_size=2, warmup_iterations=2, progress=False,
                  device="cpu")

@@ -18,7 +18,7 @@ MICRO_PRESET_OPTIONS = {"width": 32, "head_width": 64, "bottleneck": 16, "mask_w
                         "rpn_post_nms_top_n_train": 100, "box_batch_size_per_image": 32}
 #: Pre-training steps at micro scale: enough for features that transfer (a random network's
 #: give a target mAP near 0), few enough for a test (about 10 s on one core).
-MICRO_PRETRAIN_ITERATIONS = 80
+MICRO_PRETRAIN_ITERATIONS = 400
 #: A method config for micro data: 10 training images, so BS and M shrink with them.
 MICRO_METHOD_CONFIG = {
     "defaults": {
