@@ -5,10 +5,9 @@ FinetuneConfig / resolve_config (schedule); configure_trainable (freezing); Spli
 (epoch selection); FinetunedPredictor (inference); `fastsegm finetune` on the command line.
 """
 
-import importlib
+from fastsegm.lazy import lazy_getattr
 
-# Public names -> defining module, imported on first access (PEP 562) so that importing
-# `fastsegm.baselines.commands` for `fastsegm --help` does not pull in torch.
+# Public names -> defining module, imported on first access (fastsegm.lazy).
 _LAZY = {
     "BASELINES": "fastsegm.baselines.freezing",
     "TrainableSet": "fastsegm.baselines.freezing",
@@ -27,13 +26,7 @@ _LAZY = {
     "finetune": "fastsegm.baselines.finetune",
 }
 
-
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 
 __all__ = list(_LAZY)

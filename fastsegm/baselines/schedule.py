@@ -16,6 +16,8 @@ from typing import Any, Iterable, Mapping
 
 import torch
 
+from fastsegm.config_files import dataclass_from_mapping, read_yaml_mapping
+
 
 @dataclasses.dataclass(frozen=True)
 class FinetuneConfig:
@@ -60,14 +62,7 @@ class FinetuneConfig:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "finetune config") -> "FinetuneConfig":
         """A config from field values. Raises ValueError naming `source` and the unknown key."""
-        fields = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - fields)
-        if unknown:
-            raise ValueError(f"{source}: unknown finetune option(s) {unknown}; known: {sorted(fields)}")
-        try:
-            return cls(**dict(values))
-        except TypeError as exc:
-            raise ValueError(f"{source}: {exc}") from None
+        return dataclass_from_mapping(cls, values, source, "finetune")
 
     def warmup_length(self, iterations_per_epoch: int) -> int:
         """Warm-up iterations for an epoch of `iterations_per_epoch` iterations."""
@@ -102,18 +97,7 @@ def iterations_per_epoch(num_images: int, batch_size: int) -> int:
 
 def read_config_file(path: str | Path) -> dict[str, Any]:
     """The mapping in a finetune YAML file. Raises FileNotFoundError / ValueError naming the file."""
-    import yaml
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"finetune config {path} does not exist")
-    try:
-        values = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(values, dict):
-        raise ValueError(f"{path}: expected a mapping of finetune options, got {type(values).__name__}")
-    return values
+    return read_yaml_mapping(path, "finetune config")
 
 
 #: Keys a finetune config file may hold beside FinetuneConfig's fields (read by the workflow).

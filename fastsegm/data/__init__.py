@@ -1,11 +1,9 @@
 """Datasets: one sample type, readers for BOP / HO-3D / COCO, synthetic sets, splits, COCO writers."""
 
-import importlib
-
 from fastsegm.data.sample import Sample, boxes_from_masks
+from fastsegm.lazy import lazy_getattr
 
-# Public names -> defining module. Imported on first access (PEP 562) so that importing
-# `fastsegm.data.commands` for `fastsegm --help` does not pull in torch and pycocotools.
+# Public names -> defining module, imported on first access (fastsegm.lazy).
 _LAZY = {
     "Manifest": "fastsegm.data.manifest",
     "load_manifest": "fastsegm.data.manifest",
@@ -23,13 +21,7 @@ _LAZY = {
     "validate_dataset": "fastsegm.data.validate",
 }
 
-
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 
 __all__ = ["Sample", "boxes_from_masks", *_LAZY]

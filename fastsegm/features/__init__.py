@@ -1,9 +1,8 @@
 """Feature extraction of F_r, F_d, F_s with the sampling of SPEC.md s2, and the feature cache."""
 
-import importlib
+from fastsegm.lazy import lazy_getattr
 
-# Public names -> defining module, imported on first access (PEP 562) so that importing
-# `fastsegm.features.commands` for `fastsegm --help` does not pull in torch.
+# Public names -> defining module, imported on first access (fastsegm.lazy).
 _LAZY = {
     "ClassifierData": "fastsegm.features.training_set",
     "ModuleData": "fastsegm.features.training_set",
@@ -15,13 +14,7 @@ _LAZY = {
     "load_cache": "fastsegm.features.cache",
 }
 
-
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 
 __all__ = list(_LAZY)

@@ -1,9 +1,8 @@
 """torchvision Mask R-CNN presets, their feature taps, FEATURE-TASK pre-training, model files."""
 
-import importlib
+from fastsegm.lazy import lazy_getattr
 
-# Public names -> defining module, imported on first access (PEP 562) so that importing
-# `fastsegm.models.commands` for `fastsegm --help` does not pull in torch.
+# Public names -> defining module, imported on first access (fastsegm.lazy).
 _LAZY = {
     "FeatureTaps": "fastsegm.models.taps",
     "get_submodule": "fastsegm.models.taps",
@@ -19,13 +18,7 @@ _LAZY = {
 # The function `pretrain` is imported from `fastsegm.models.pretrain`: a package attribute of that
 # name is the submodule once it has been imported.
 
-
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 
 __all__ = list(_LAZY)

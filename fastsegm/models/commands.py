@@ -36,22 +36,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def read_config_file(path: str) -> tuple[dict, dict]:
     """(PretrainConfig fields, preset options) from a YAML file. Raises FileNotFoundError /
     ValueError naming the file."""
-    from pathlib import Path
+    from fastsegm.config_files import read_yaml_mapping
 
-    import yaml
-
-    file = Path(path)
-    if not file.is_file():
-        raise FileNotFoundError(f"pretrain config {file} does not exist")
-    try:
-        values = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{file}: not valid YAML: {exc}") from None
-    if not isinstance(values, dict):
-        raise ValueError(f"{file}: expected a mapping of pretrain options, got {type(values).__name__}")
+    values = read_yaml_mapping(path, "pretrain config")
     options = values.pop("preset_options", None) or {}
     if not isinstance(options, dict):
-        raise ValueError(f"{file}: preset_options must be a mapping, got {type(options).__name__}")
+        raise ValueError(f"{path}: preset_options must be a mapping, got {type(options).__name__}")
     return values, options
 
 

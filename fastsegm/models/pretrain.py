@@ -27,6 +27,7 @@ from typing import Any, Mapping, Sequence
 
 import torch
 
+from fastsegm.config_files import dataclass_from_mapping
 from fastsegm.models.checkpoint import optimizer_from_tensors, optimizer_to_tensors
 from fastsegm.models.model_file import MODEL_PREFIX, load_model_file, save_model_file
 from fastsegm.models.pretrain_data import EpochOrder, training_pair
@@ -80,14 +81,7 @@ class PretrainConfig:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "pretrain config") -> "PretrainConfig":
         """A config from a mapping of field values. Raises ValueError naming `source` and the key."""
-        fields = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - fields)
-        if unknown:
-            raise ValueError(f"{source}: unknown pretrain option(s) {unknown}; known: {sorted(fields)}")
-        try:
-            return cls(**dict(values))
-        except TypeError as exc:
-            raise ValueError(f"{source}: {exc}") from None
+        return dataclass_from_mapping(cls, values, source, "pretrain")
 
     def resolved(self, num_images: int) -> "PretrainConfig":
         """The config with `iterations` computed from `epochs` (if set) for `num_images` images."""

@@ -5,10 +5,9 @@ looked up by name (fastsegm.protocols.registry); `train_protocol` runs one trial
 sweep, `tune_protocol` cross-validates sigma / lambda on the validation split.
 """
 
-import importlib
+from fastsegm.lazy import lazy_getattr
 
-# Public names -> defining module, imported on first access (PEP 562) so that importing
-# `fastsegm.protocols.commands` for `fastsegm --help` does not pull in torch.
+# Public names -> defining module, imported on first access (fastsegm.lazy).
 _LAZY = {
     "Extract": "fastsegm.protocols.protocol",
     "Fit": "fastsegm.protocols.protocol",
@@ -25,13 +24,7 @@ _LAZY = {
     "tune_protocol": "fastsegm.protocols.tune",
 }
 
-
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY, globals())
 
 
 __all__ = list(_LAZY)

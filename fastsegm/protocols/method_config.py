@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import copy
 import os
-from pathlib import Path
 from typing import Any, Iterable, Mapping
+
+from fastsegm.config_files import read_yaml_mapping
 
 TOP_LEVEL_KEYS = ("protocols", "defaults", "datasets")
 SECTION_KEYS = ("BS", "n_B", "benchmark_n_B", "extraction", "heads")
@@ -83,16 +84,7 @@ def check_method_config(config: Mapping[str, Any], source: str = "method config"
 
 def read_method_config(path: str | os.PathLike) -> dict[str, Any]:
     """One method config file. Raises FileNotFoundError / ValueError naming the file."""
-    import yaml
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"method config {path} does not exist")
-    try:
-        values = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from None
-    return check_method_config(values, str(path))
+    return check_method_config(read_yaml_mapping(path, "method config"), str(path))
 
 
 def load_method_config(sources: "Iterable[str | os.PathLike | Mapping[str, Any]] | str | os.PathLike | Mapping[str, Any] | None"

@@ -22,7 +22,7 @@ import hashlib
 import logging
 import os
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 from fastsegm.protocols.protocol import Protocol
 from fastsegm.protocols.registry import get_protocol

@@ -16,9 +16,9 @@ from fastsegm.cli import main
 #: tiny_c4 at micro width: seconds per hundred steps on one core.
 MICRO_PRESET_OPTIONS = {"width": 32, "head_width": 64, "bottleneck": 16, "mask_width": 16,
                         "rpn_post_nms_top_n_train": 100, "box_batch_size_per_image": 32}
-#: Pre-training steps at micro scale: enough for features that transfer (a random network's
-#: give a target mAP near 0), few enough for a test (about 10 s on one core).
-MICRO_PRETRAIN_ITERATIONS = 400
+#: Pre-training steps at micro scale: enough for features that transfer (at 80 steps Ours scored
+#: 3.5 mAP50 segm against 0.7 for random features; at 800, 27.6), about 40 s on one core.
+MICRO_PRETRAIN_ITERATIONS = 800
 #: A method config for micro data: 10 training images, so BS and M shrink with them.
 MICRO_METHOD_CONFIG = {
     "defaults": {

@@ -1,0 +1,38 @@
+# Sourced by the tiny-scale scripts (run_tiny_protocols.sh, run_tiny_baselines.sh): the steps they
+# share. Expects OUT and FS (the fastsegm command) to be set; defines
+#   timed LABEL CMD...         run CMD, append "LABEL,seconds" to OUT/wall_seconds.csv
+#   tiny_prepare OUT THREADS   synthetic data (tiny scale, seed 0), splits, tiny_c4 pre-trained on
+#                              synth_feature (PretrainConfig defaults) -> OUT/models/tiny_c4.pt
+#   export_test_gt DATASET     OUT/gt/DATASET/test.json
+# Each step is skipped when its output exists.
+
+timed() {
+    local label=$1; shift
+    local began; began=$(date +%s.%N)
+    "$@"
+    echo "$label,$(echo "$(date +%s.%N) - $began" | bc)" >> "$OUT/wall_seconds.csv"
+}
+
+tiny_prepare() {
+    local out=$1 threads=$2
+    mkdir -p "$out/models"
+    if [ ! -f "$out/data/synth.done" ]; then
+        timed synth $FS synth --scale tiny --seed 0 --out "$out/data"
+        touch "$out/data/synth.done"
+    fi
+    for dataset in synth_feature synth_ycbv synth_ho3d; do
+        [ -f "$out/splits/$dataset/test.txt" ] || \
+            $FS splits --dataset "$dataset" --root "$out/data/$dataset" --out "$out/splits/$dataset"
+    done
+    if [ ! -f "$out/models/tiny_c4.pt" ]; then
+        timed pretrain $FS pretrain --preset tiny_c4 --dataset synth_feature --root "$out/data/synth_feature" \
+            --split "$out/splits/synth_feature/train.txt" --out "$out/models/tiny_c4.pt" --seed 0 \
+            --threads "$threads"
+    fi
+}
+
+export_test_gt() {
+    local dataset=$1 gt="$OUT/gt/$1/test.json"
+    [ -f "$gt" ] || $FS export-gt --dataset "$dataset" --root "$OUT/data/$dataset" \
+        --split "$OUT/splits/$dataset/test.txt" --out "$gt"
+}

@@ -1,0 +1,24 @@
+"""Lazy package exports (PEP 562): public names imported from their modules on first access.
+
+Every subpackage's `__init__` uses this so that `fastsegm --help` (which imports each
+`commands` module) does not pull in torch, torchvision or pycocotools.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Callable, Mapping
+
+
+def lazy_getattr(package: str, names: Mapping[str, str], namespace: dict[str, Any]) -> Callable[[str], Any]:
+    """A module `__getattr__` for `package` that imports `names[name]` (a module path) on first
+    access and caches the value in `namespace` (the package's globals)."""
+
+    def __getattr__(name: str) -> Any:
+        if name in names:
+            value = getattr(importlib.import_module(names[name]), name)
+            namespace[name] = value
+            return value
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    return __getattr__
