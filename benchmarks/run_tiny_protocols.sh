@@ -3,85 +3,80 @@
 # Ours, Ours Serial and O-OS on synth_ycbv and synth_ho3d (trial 0, seed 0), each evaluated on the
 # test split at its benchmark n_B, and the same protocols on a randomly initialised tiny_c4.
 #
-#   benchmarks/run_tiny_protocols.sh [OUT]      # default OUT=results/tiny_protocols
+#   benchmarks/run_tiny_protocols.sh [OUT]      # default OUT=results/tiny
 #   THREADS=2 CONFIG=workflow/config/method_tiny.yaml benchmarks/run_tiny_protocols.sh
 #
 # Steps whose output exists are skipped (delete OUT to start over). OUT/wall_seconds.csv holds the
 # wall clock of every command; OUT/summary.csv and the printout the numbers of the report.
 set -euo pipefail
 
-OUT=${1:-results/tiny_protocols}
+OUT=${1:-results/tiny}
 THREADS=${THREADS:-2}
 CONFIG=${CONFIG:-workflow/config/method_tiny.yaml}
+RUN=${RUN:-tiny}
+RANDOM_INIT=${RANDOM_INIT:-1}   # 0: skip the random-init control runs
 SEED=0
 FS="fastsegm -q"
 mkdir -p "$OUT"
-
-timed() {  # timed LABEL COMMAND...: run it, append "LABEL,seconds" to wall_seconds.csv
-    local label=$1; shift
-    local began; began=$(date +%s.%N)
-    "$@"
-    echo "$label,$(echo "$(date +%s.%N) - $began" | bc)" >> "$OUT/wall_seconds.csv"
-}
 
 benchmark_n_B() {  # benchmark_n_B DATASET PROTOCOL
     python -c "import sys; from fastsegm.protocols.method_config import load_method_config, resolve_protocol_config as r; \
 print(r(load_method_config(sys.argv[1]), sys.argv[2], sys.argv[3])['benchmark_n_B'])" "$CONFIG" "$1" "$2"
 }
 
-# 1. Data and splits.
-if [ ! -f "$OUT/data/synth.done" ]; then
-    timed synth $FS synth --scale tiny --seed 0 --out "$OUT/data"
-    touch "$OUT/data/synth.done"
-fi
-for dataset in synth_feature synth_ycbv synth_ho3d; do
-    [ -f "$OUT/splits/$dataset/test.txt" ] || \
-        $FS splits --dataset "$dataset" --root "$OUT/data/$dataset" --out "$OUT/splits/$dataset"
-done
-
-# 2. Pre-training on the FEATURE-TASK (PretrainConfig defaults: the models engineer's tiny setting).
-mkdir -p "$OUT/models"
-if [ ! -f "$OUT/models/tiny_c4.pt" ]; then
-    timed pretrain $FS pretrain --preset tiny_c4 --dataset synth_feature --root "$OUT/data/synth_feature" \
-        --split "$OUT/splits/synth_feature/train.txt" --out "$OUT/models/tiny_c4.pt" --seed 0 --threads "$THREADS"
-fi
+# 1. Data, splits, pre-training (shared with run_tiny_baselines.sh), and the random-init twin.
+source "$(dirname "$0")/tiny_prepare.sh"
+tiny_prepare "$OUT" "$THREADS"
 [ -f "$OUT/models/random_init.pt" ] || \
     python benchmarks/tiny_protocols_summary.py random-init --like "$OUT/models/tiny_c4.pt" \
         --out "$OUT/models/random_init.pt" --seed 0
 
-# 3. The three protocols on both targets (pre-trained network), then on the random network.
+# 2. The three protocols on both targets (pre-trained network), then on the random network. The
+# random network's runs are named run=${RUN}_random_init, so `fastsegm report --run $RUN` leaves
+# them out of the tables. Every model of an n_B sweep is evaluated (the trade-off curves); Ours
+# also runs without the Stage-2 shuffle (the shuffling ablation), on the same feature cache.
+evaluate_models() {  # evaluate_models TAG DATASET TRAIN_DIR: predict + score every model_nB*.pt there
+    local tag=$1 dataset=$2 train=$3 model n name
+    for model in "$train"/model_nB*.pt; do
+        n=${model##*_nB}; n=${n%.pt}
+        name="$(basename "$train")_nB$n"
+        [ -f "$OUT/metrics/$tag/$dataset/$name.json" ] && continue
+        mkdir -p "$OUT/metrics/$tag/$dataset"
+        timed "predict_${tag}_${dataset}_$name" $FS predict --model "$model" --dataset "$dataset" \
+            --root "$OUT/data/$dataset" --split "$OUT/splits/$dataset/test.txt" \
+            --out "$OUT/predictions/$tag/$dataset/$name.json" --threads "$THREADS"
+        $FS evaluate --gt "$OUT/gt/$dataset/test.json" --pred "$OUT/predictions/$tag/$dataset/$name.json" \
+            --out "$OUT/metrics/$tag/$dataset/$name.json" --meta-json "$train/meta_nB$n.json" --no-coco
+    done
+}
+
 for tag in pretrained random; do
-    model="$OUT/models/tiny_c4.pt"
-    [ "$tag" = random ] && model="$OUT/models/random_init.pt"
+    [ "$tag" = random ] && [ "$RANDOM_INIT" = 0 ] && continue
+    model="$OUT/models/tiny_c4.pt" run=$RUN trains="$OUT/train"
+    [ "$tag" = random ] && model="$OUT/models/random_init.pt" run=${RUN}_random_init trains="$OUT/train_random"
     for dataset in synth_ycbv synth_ho3d; do
-        gt="$OUT/gt/$dataset/test.json"
-        [ -f "$gt" ] || $FS export-gt --dataset "$dataset" --root "$OUT/data/$dataset" \
-            --split "$OUT/splits/$dataset/test.txt" --out "$gt"
+        export_test_gt "$dataset"
+        common=(--model "$model" --dataset "$dataset" --root "$OUT/data/$dataset"
+                --split "$OUT/splits/$dataset/train.txt" --config "$CONFIG" --trial 0 --seed "$SEED"
+                --run "$run" --threads "$THREADS")
         for protocol in ours ours_serial oos; do
-            train="$OUT/train/$dataset/$protocol"
-            [ "$tag" = random ] && train="$OUT/train_random/$dataset/$protocol"
-            if [ ! -f "$train/timing.csv" ]; then
-                timed "train_${tag}_${dataset}_${protocol}" $FS train --protocol "$protocol" --model "$model" \
-                    --dataset "$dataset" --root "$OUT/data/$dataset" --split "$OUT/splits/$dataset/train.txt" \
-                    --config "$CONFIG" --trial 0 --seed "$SEED" --out "$train" --run tiny --threads "$THREADS"
-            fi
-            n=$(benchmark_n_B "$dataset" "$protocol")
-            metrics="$OUT/metrics/$tag/$dataset/${protocol}_nB$n.json"
-            if [ ! -f "$metrics" ]; then
-                mkdir -p "$(dirname "$metrics")"
-                pred="$OUT/predictions/$tag/$dataset/${protocol}_nB$n.json"
-                timed "predict_${tag}_${dataset}_${protocol}" $FS predict --model "$train/model_nB$n.pt" \
-                    --dataset "$dataset" --root "$OUT/data/$dataset" --split "$OUT/splits/$dataset/test.txt" \
-                    --out "$pred" --threads "$THREADS"
-                $FS evaluate --gt "$gt" --pred "$pred" --out "$metrics" --no-coco \
-                    --meta run=tiny --meta dataset="$dataset" --meta method="$protocol" --meta trial=0 \
-                    --meta seed="$SEED" --meta n_B="$n" --meta shuffle=true
-            fi
+            train="$trains/$dataset/$protocol"
+            [ -f "$train/timing.csv" ] || timed "train_${tag}_${dataset}_${protocol}" $FS train \
+                --protocol "$protocol" "${common[@]}" --out "$train"
+            evaluate_models "$tag" "$dataset" "$train"
         done
+        [ "$tag" = random ] && continue
+        n=$(benchmark_n_B "$dataset" ours)
+        train="$trains/$dataset/ours_no_shuffle"
+        [ -f "$train/timing.csv" ] || timed "train_${tag}_${dataset}_ours_no_shuffle" $FS train \
+            --protocol ours "${common[@]}" --no-stage2-shuffle --n-b "$n" --cache "$trains/$dataset/ours/cache" \
+            --out "$train"
+        evaluate_models "$tag" "$dataset" "$train"
     done
 done
 
-# 4. The numbers.
-python benchmarks/tiny_protocols_summary.py summary --out "$OUT" --config "$CONFIG" --threads "$THREADS"
+# 3. The numbers.
+python benchmarks/tiny_protocols_summary.py summary --out "$OUT" --config "$CONFIG" --threads "$THREADS" \
+    $([ "$RANDOM_INIT" = 0 ] && echo --no-random)
 echo "wall clock per command (s):"
 cat "$OUT/wall_seconds.csv"

@@ -1,7 +1,7 @@
 """Helpers of benchmarks/run_tiny_protocols.sh: a random-init twin of a pre-trained model, and the summary.
 
     python benchmarks/tiny_protocols_summary.py random-init --like MODEL.pt --out RANDOM.pt
-    python benchmarks/tiny_protocols_summary.py summary --out DIR --config METHOD.yaml [--threads 2]
+    python benchmarks/tiny_protocols_summary.py summary --out DIR --config METHOD.yaml [--threads 2] [--no-random]
 
 `summary` reads DIR/{train,metrics}/... as the shell script writes them and prints, per dataset and
 protocol: the four mAPs (test split, benchmark n_B) on the pre-trained and on the random network,
@@ -27,17 +27,10 @@ METRICS = ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")
 
 def random_init(like: str, out: str, seed: int) -> None:
     """A "pretrained" model file of `like`'s preset with random weights (seeded)."""
-    import torch
+    from fastsegm.models.random_init import write_random_init
 
-    from fastsegm.models.model_file import MODEL_PREFIX, load_model_file, save_model_file
-    from fastsegm.models.presets import build_from_record
-
-    record = load_model_file(like, expected_kind="pretrained").metadata["preset"]
-    torch.manual_seed(seed)
-    model, _taps = build_from_record(record, like)
-    save_model_file(out, "pretrained", {MODEL_PREFIX + k: v for k, v in model.state_dict().items()},
-                    {"preset": record, "seed": seed, "random_init": True, "like": like})
-    print(f"random-init {record['name']} -> {out}")
+    write_random_init(like, out, seed)
+    print(f"random-init twin of {like} -> {out}")
 
 
 def _forward_fps(model_path: Path, dataset: str, root: Path, split: Path) -> float:
@@ -56,7 +49,7 @@ def _forward_fps(model_path: Path, dataset: str, root: Path, split: Path) -> flo
     return len(samples) / (time.perf_counter() - began)
 
 
-def summary(out: Path, threads: int, config: list[str]) -> None:
+def summary(out: Path, threads: int, config: list[str], random: bool = True) -> None:
     import torch
 
     from fastsegm.models.model_file import load_model_file
@@ -76,7 +69,7 @@ def summary(out: Path, threads: int, config: list[str]) -> None:
             bench = str(resolve_protocol_config(load_method_config(config), dataset, protocol)["benchmark_n_B"])
             heads = load_model_file(train_dir / f"model_nB{bench}.pt").metadata["metadata"]
             found = {"dataset": dataset, "protocol": protocol, "n_B": int(bench)}
-            for tag in ("pretrained", "random"):
+            for tag in ("pretrained", "random") if random else ("pretrained",):
                 metrics = json.loads((out / "metrics" / tag / dataset / f"{protocol}_nB{bench}.json").read_text())
                 found.update({f"{tag}_{k}": round(metrics[k], 2) for k in METRICS})
             found.update({f"s_{phase}": round(s, 2) for phase, s in heads["phases"].items()})
@@ -94,7 +87,8 @@ def summary(out: Path, threads: int, config: list[str]) -> None:
             rows.append(found)
             print(f"  {protocol:12s} n_B={bench:>2s}  pretrained segm50 {found['pretrained_mAP50_segm']:6.2f} "
                   f"bbox50 {found['pretrained_mAP50_bbox']:6.2f} segm70 {found['pretrained_mAP70_segm']:6.2f} "
-                  f"bbox70 {found['pretrained_mAP70_bbox']:6.2f} | random segm50 {found['random_mAP50_segm']:6.2f}")
+                  f"bbox70 {found['pretrained_mAP70_bbox']:6.2f}"
+                  + (f" | random segm50 {found['random_mAP50_segm']:6.2f}" if random else ""))
             print(f"  {'':12s} Train Time {found['train_time_s']:.1f} s, after acquisition "
                   f"{found['after_acquisition_s']:.1f} s: " + ", ".join(f"{p} {s:.1f}" for p, s in heads["phases"].items()))
             for line in passes:
@@ -118,11 +112,12 @@ def main() -> None:
     report.add_argument("--out", required=True, type=Path)
     report.add_argument("--threads", type=int, default=2)
     report.add_argument("--config", action="append", required=True, help="the method config(s) of the run")
+    report.add_argument("--no-random", action="store_true", help="the run skipped the random-init control")
     args = parser.parse_args()
     if args.command == "random-init":
         random_init(args.like, args.out, args.seed)
     else:
-        summary(args.out, args.threads, args.config)
+        summary(args.out, args.threads, args.config, random=not args.no_random)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ Outputs in `out_dir`:
   (`pretrained_model`, which `fastsegm predict` loads) and sha256 (`pretrained_sha256`), the
   dataset and split, the passes (cache folders, seconds, bytes per image), the phase seconds,
   Train Time, time after acquisition, and the provenance record.
+- `meta_nB{n}.json` per n_B: that model's RunMeta alone (`fastsegm evaluate --meta-json` reads it).
 - `timing.csv` (fastsegm.timing columns): a shared pass's row has an empty n_B (it applies to every
   n_B of the sweep, the report joins it to each); every other row carries its n_B.
 - `cache/`: the feature caches (a complete one is reused when the command runs again).
@@ -24,6 +25,7 @@ import os
 from pathlib import Path
 from typing import Any, Sequence
 
+from fastsegm.atomic import write_json
 from fastsegm.protocols.protocol import Protocol
 from fastsegm.protocols.registry import get_protocol
 from fastsegm.provenance import RunMeta
@@ -48,6 +50,11 @@ def sha256_file(path: str | os.PathLike) -> str:
 def model_path(out_dir: str | os.PathLike, n_B: int) -> Path:
     """Where `train_protocol` writes the model of `n_B`."""
     return Path(out_dir) / f"model_nB{int(n_B)}.pt"
+
+
+def meta_path(out_dir: str | os.PathLike, n_B: int) -> Path:
+    """Where `train_protocol` writes the RunMeta JSON of the model of `n_B`."""
+    return Path(out_dir) / f"meta_nB{int(n_B)}.json"
 
 
 def check_n_B_values(n_B_values: Sequence[int] | None, default: Sequence[int]) -> list[int]:
@@ -185,6 +192,7 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
         }
         path = model_path(out_dir, n_B)
         modules.save(path, metadata)
+        write_json(meta_path(out_dir, n_B), meta.to_dict())  # for `fastsegm evaluate --meta-json`
         paths.append(path)
         log.info("%s %s n_B=%d: Train Time %.1f s (after acquisition %.1f s; %s) -> %s", protocol.name,
                  meta.dataset, n_B, train_time, after,

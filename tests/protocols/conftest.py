@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from fastsegm.cli import main
+from fastsegm.models.random_init import write_random_init
 
 #: tiny_c4 at micro width: seconds per hundred steps on one core.
 MICRO_PRESET_OPTIONS = {"width": 32, "head_width": 64, "bottleneck": 16, "mask_width": 16,
@@ -49,20 +50,6 @@ def run_cli(*argv: str) -> None:
     """`fastsegm ARGV...` in this process; fails the test on a non-zero exit code."""
     code = main(["-q", *map(str, argv)])
     assert code == 0, f"fastsegm {' '.join(map(str, argv))} exited with {code}"
-
-
-def write_random_init(pretrained: Path, out: Path, seed: int = 0) -> Path:
-    """A "pretrained" model file of the same preset as `pretrained`, with random weights."""
-    from fastsegm.models.model_file import MODEL_PREFIX, load_model_file, save_model_file
-    from fastsegm.models.presets import build_from_record
-
-    record = load_model_file(pretrained, expected_kind="pretrained").metadata["preset"]
-    with torch.random.fork_rng():
-        torch.manual_seed(seed)
-        model, _taps = build_from_record(record, str(pretrained))
-    tensors = {MODEL_PREFIX + name: value for name, value in model.state_dict().items()}
-    save_model_file(out, "pretrained", tensors, {"preset": record, "seed": seed, "random_init": True})
-    return out
 
 
 @pytest.fixture(scope="session")

@@ -35,8 +35,8 @@ def _train_predict_evaluate(micro, tmp_path, protocol: str, model, tag: str, cac
     run_cli("predict", "--model", out / "model_nB3.pt", "--dataset", "synth_ycbv",
             "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "test"), "--out", pred)
     meta = load_model_file(out / "model_nB3.pt").metadata["metadata"]["meta"]
-    meta_file = out / "meta_nB3.json"
-    meta_file.write_text(json.dumps(meta))
+    meta_file = out / "meta_nB3.json"  # written by `fastsegm train` beside the model
+    assert json.loads(meta_file.read_text()) == meta
     run_cli("evaluate", "--gt", gt, "--pred", pred, "--out", metrics, "--meta-json", meta_file, "--no-coco")
     return {"out": out, "metrics": json.loads(metrics.read_text())}
 

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The tiny report, end to end, until the Snakemake workflow takes it over:
+#   synthetic data + splits + tiny_c4 pre-trained on synth_feature   (tiny_prepare.sh)
+#   Ours / Ours Serial / O-OS on synth_ycbv and synth_ho3d            (run_tiny_protocols.sh)
+#   full / output layers / store features, ablation, budget points   (run_tiny_baselines.sh)
+#   fastsegm report                                                   -> REPORT/report.md
+#
+#   bash benchmarks/tiny_report.sh [OUT] [REPORT]    # defaults results/tiny, paper_figures/tiny
+#
+# Every step whose output exists is skipped, so an interrupted run continues where it stopped.
+set -euo pipefail
+
+OUT=${1:-results/tiny}
+REPORT=${2:-paper_figures/tiny}
+HERE=$(dirname "$0")
+export THREADS=${THREADS:-2}
+began=$(date +%s)
+
+METHOD_CONFIG=${METHOD_CONFIG:-workflow/config/method_tiny.yaml}
+BASELINES_CONFIG=${BASELINES_CONFIG:-workflow/config/baselines_tiny.yaml}
+
+CONFIG=$METHOD_CONFIG bash "$HERE/run_tiny_protocols.sh" "$OUT"
+CONFIG=$BASELINES_CONFIG bash "$HERE/run_tiny_baselines.sh" "$OUT"
+# The tables' row of each protocol is its benchmark n_B (the config's), as in the paper.
+n_B_flags=$(python -c "import sys; from fastsegm.protocols.method_config import load_method_config, \
+resolve_protocol_config as r; c = load_method_config(sys.argv[1]); \
+print(' '.join(f'--n-B {p}={r(c, \"synth_ycbv\", p)[\"benchmark_n_B\"]}' for p in c['protocols']))" "$METHOD_CONFIG")
+# shellcheck disable=SC2086
+fastsegm -q report --results "$OUT" --out "$REPORT" --run tiny $n_B_flags
+
+echo "tiny report: $REPORT/report.md ($(( $(date +%s) - began )) s)"
