@@ -19,6 +19,14 @@ began=$(date +%s)
 METHOD_CONFIG=${METHOD_CONFIG:-workflow/config/method_tiny.yaml}
 BASELINES_CONFIG=${BASELINES_CONFIG:-workflow/config/baselines_tiny.yaml}
 
+mkdir -p "$OUT"
+# The run's provenance (configs, git revision, library versions, device) as it started: the report's Inputs.
+[ -f "$OUT/provenance.json" ] || python -c "import sys, yaml; from fastsegm.atomic import write_json; from fastsegm.provenance import collect; \
+import torch; torch.set_num_threads(int(sys.argv[4])); \
+config = {'scale': 'tiny', 'trials': 1, 'method': yaml.safe_load(open(sys.argv[2])), \
+'baselines': yaml.safe_load(open(sys.argv[3]))}; write_json(sys.argv[1], collect(config, 0, 'cpu'))" \
+    "$OUT/provenance.json" "$METHOD_CONFIG" "$BASELINES_CONFIG" "$THREADS"
+
 CONFIG=$METHOD_CONFIG bash "$HERE/run_tiny_protocols.sh" "$OUT"
 CONFIG=$BASELINES_CONFIG bash "$HERE/run_tiny_baselines.sh" "$OUT"
 # The tables' row of each protocol is its benchmark n_B (the config's), as in the paper.
