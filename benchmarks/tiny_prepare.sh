@@ -8,9 +8,10 @@
 
 timed() {
     local label=$1; shift
-    local began; began=$(date +%s.%N)
+    local began; began=$(date +%s%N)
     "$@"
-    echo "$label,$(echo "$(date +%s.%N) - $began" | bc)" >> "$OUT/wall_seconds.csv"
+    local ms=$(( ($(date +%s%N) - began) / 1000000 ))
+    printf '%s,%d.%03d\n' "$label" $((ms / 1000)) $((ms % 1000)) >> "$OUT/wall_seconds.csv"
 }
 
 tiny_prepare() {
