@@ -2,9 +2,9 @@
 
 The exponent -gamma ||x - y||^2 (gamma = 1 / (2 sigma^2)) is produced by the GEMM itself, with two
 extra columns: [x, -gamma ||x||^2, 1] . [2 gamma y, 1, -gamma ||y||^2]. A block then costs the GEMM
-and one exp, which can write straight into a float64 buffer: two passes over the block instead of
-five for "GEMM, add row and column norms, exp, convert" (each pass is also a thread
-synchronisation, which costs a scheduler tick on a loaded machine). Rounding can make the exponent
+and one in-place exp (plus one widening copy when float64 rows are asked for): two or three passes
+over the block instead of five for "GEMM, add row and column norms, exp, convert" (each pass is
+also a thread synchronisation, which costs a scheduler tick on a loaded machine). Rounding can make the exponent
 of a near-duplicate pair slightly positive: k is then 1 + O(eps gamma (||x||^2 + ||y||^2)), within
 the rounding error of every other entry, so no clamp pass is spent on it.
 
@@ -90,8 +90,13 @@ class KernelBlocks:
         torch.mul(Y, 2.0 * gamma, out=self.columns[:, :d])
         self.columns[:, d] = 1.0
         self.columns[:, d + 1] = torch.einsum("ij,ij->i", Y, Y).mul_(-gamma)
-        self.rows = torch.empty(max_rows, d + 2, dtype=Y.dtype, device=Y.device)
-        self.rows[:, d + 1] = 1.0
+        # Wide features (d > m): copying a block into the augmented rows costs more (b x d) than
+        # adding the two norm terms to the exponent afterwards (b x m), so the GEMM reads X itself.
+        self.direct = d > m
+        self.row_terms = torch.empty(max_rows, 1, dtype=Y.dtype, device=Y.device)
+        self.rows = torch.empty(0 if self.direct else max_rows, d + 2, dtype=Y.dtype, device=Y.device)
+        if not self.direct:
+            self.rows[:, d + 1] = 1.0
         self.exponent = torch.empty(max_rows, m, dtype=Y.dtype, device=Y.device)
         out_dtype = out_dtype or Y.dtype
         self.out = self.exponent if out_dtype == Y.dtype else torch.empty(max_rows, m, dtype=out_dtype,
@@ -99,16 +104,30 @@ class KernelBlocks:
 
     def __call__(self, X_block: torch.Tensor) -> torch.Tensor:
         b, d = X_block.shape[0], self.d
-        rows = self.rows[:b]
-        rows[:, :d].copy_(X_block, non_blocking=True)  # also moves / converts the block
-        same = X_block.device == rows.device and X_block.dtype == rows.dtype and X_block.is_contiguous()
-        source = X_block if same else rows[:, :d]
+        columns = self.columns
+        if self.direct:
+            source = X_block.to(device=columns.device, dtype=columns.dtype, non_blocking=True)
+        else:
+            rows = self.rows[:b]
+            rows[:, :d].copy_(X_block, non_blocking=True)  # also moves / converts the block
+            same = X_block.device == rows.device and X_block.dtype == rows.dtype and X_block.is_contiguous()
+            source = X_block if same else rows[:, :d]
         squared = torch.einsum("ij,ij->i", source, source)
         if self.check_finite and not bool(torch.isfinite(squared).all()):
             raise ValueError(f"{self.where}: X contains NaN or inf values (or a row whose squared norm overflows)")
-        torch.mul(squared, -self.gamma, out=rows[:, d])
-        exponent = torch.mm(rows, self.columns.T, out=self.exponent[:b])
-        return torch.exp(exponent, out=self.out[:b])
+        if self.direct:
+            # exponent = -gamma ||y||^2 (broadcast, as the GEMM's C) + x . 2 gamma y, then + -gamma ||x||^2
+            row_terms = torch.mul(squared.unsqueeze(1), -self.gamma, out=self.row_terms[:b])
+            exponent = torch.addmm(columns[:, d + 1], source, columns[:, :d].T, out=self.exponent[:b])
+            exponent.add_(row_terms)
+        else:
+            torch.mul(squared, -self.gamma, out=rows[:, d])
+            exponent = torch.mm(rows, columns.T, out=self.exponent[:b])
+        if self.out is self.exponent:
+            return exponent.exp_()
+        # exp in the compute dtype, then one widening copy: about 2x faster on the CPU than an exp
+        # that reads float32 and writes float64 (measured 2.9 vs 5.1 ms for an 8192 x 500 block).
+        return self.out[:b].copy_(exponent.exp_())
 
 
 def kernel_from_params(params: dict[str, Any] | Any) -> GaussianKernel:

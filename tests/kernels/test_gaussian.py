@@ -14,6 +14,22 @@ def test_matches_slow_reference_and_is_blocked(generator, slow_gaussian_kernel):
         torch.testing.assert_close(kernel(X, Y, block_rows=block_rows), reference, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.parametrize("d, m", [(5, 11), (40, 11)])  # augmented-row GEMM (d <= m) and direct GEMM (d > m)
+def test_both_block_paths_match_the_reference(generator, slow_gaussian_kernel, d, m):
+    X = torch.randn(30, 2 * d, generator=generator, dtype=torch.float64)[:, ::2]  # not contiguous
+    Y = torch.randn(m, d, generator=generator, dtype=torch.float64)
+    blocks = GaussianKernel(2.5).blocks(Y.float(), 8, out_dtype=torch.float64, check_finite=True, where="here")
+    assert blocks.direct == (d > m)
+    reference = slow_gaussian_kernel(X, Y, 2.5)
+    for start in range(0, 30, 8):
+        rows = blocks(X[start:start + 8])  # float64 data into float32 compute, float64 rows out
+        assert rows.dtype == torch.float64
+        torch.testing.assert_close(rows, reference[start:start + 8], atol=1e-6, rtol=0)
+    X[3, 1] = float("nan")
+    with pytest.raises(ValueError, match="here: X contains NaN"):
+        blocks(X[:8])
+
+
 def test_diagonal_is_one_and_values_bounded(generator):
     """Large norms: the expansion rounds, k(x, x) = 1 within eps * gamma * 4 ||x||^2 (here ~1e-4)."""
     X = torch.randn(50, 8, generator=generator) * 30
