@@ -27,19 +27,15 @@ tiny_prepare "$OUT" "$THREADS"
 
 budgets=$(python -c "import sys, yaml; print(','.join(f'{b:g}' for b in yaml.safe_load(open(sys.argv[1]))['time_budgets']))" "$CONFIG")
 
-evaluate_model() {  # evaluate_model DATASET MODEL.pt: predict the test split, score it with the model's RunMeta
+evaluate_model() {  # evaluate_model DATASET MODEL.pt: score it with the RunMeta JSON beside it
     local dataset=$1 model=$2
     local stem; stem=$(basename "$model" .pt)
     local folder; folder=$(dirname "$model")
     local meta="$folder/$stem.meta.json"
     [ "$stem" = model ] && meta="$folder/meta.json"
-    local metrics="$folder/metrics_$stem.json"
-    [ -f "$metrics" ] && return 0
-    timed "predict_$(basename "$folder")_$stem" $FS predict --model "$model" --dataset "$dataset" \
-        --root "$OUT/data/$dataset" --split "$OUT/splits/$dataset/test.txt" \
-        --out "$OUT/predictions/finetune/$dataset/$(basename "$folder")_$stem.json" --threads "$THREADS"
-    $FS evaluate --gt "$OUT/gt/$dataset/test.json" --pred "$OUT/predictions/finetune/$dataset/$(basename "$folder")_$stem.json" \
-        --out "$metrics" --meta-json "$meta" --no-coco
+    local name; name="$(basename "$folder")_$stem"
+    score_model "$name" "$dataset" "$model" "$OUT/predictions/finetune/$dataset/$name.json" \
+        "$folder/metrics_$stem.json" "$meta"
 }
 
 for dataset in synth_ycbv synth_ho3d; do

@@ -35,18 +35,13 @@ tiny_prepare "$OUT" "$THREADS"
 # random network's runs are named run=${RUN}_random_init, so `fastsegm report --run $RUN` leaves
 # them out of the tables. Every model of an n_B sweep is evaluated (the trade-off curves); Ours
 # also runs without the Stage-2 shuffle (the shuffling ablation), on the same feature cache.
-evaluate_models() {  # evaluate_models TAG DATASET TRAIN_DIR: predict + score every model_nB*.pt there
+evaluate_models() {  # evaluate_models TAG DATASET TRAIN_DIR: score every model_nB*.pt there
     local tag=$1 dataset=$2 train=$3 model n name
     for model in "$train"/model_nB*.pt; do
         n=${model##*_nB}; n=${n%.pt}
         name="$(basename "$train")_nB$n"
-        [ -f "$OUT/metrics/$tag/$dataset/$name.json" ] && continue
-        mkdir -p "$OUT/metrics/$tag/$dataset"
-        timed "predict_${tag}_${dataset}_$name" $FS predict --model "$model" --dataset "$dataset" \
-            --root "$OUT/data/$dataset" --split "$OUT/splits/$dataset/test.txt" \
-            --out "$OUT/predictions/$tag/$dataset/$name.json" --threads "$THREADS"
-        $FS evaluate --gt "$OUT/gt/$dataset/test.json" --pred "$OUT/predictions/$tag/$dataset/$name.json" \
-            --out "$OUT/metrics/$tag/$dataset/$name.json" --meta-json "$train/meta_nB$n.json" --no-coco
+        score_model "${tag}_${dataset}_$name" "$dataset" "$model" "$OUT/predictions/$tag/$dataset/$name.json" \
+            "$OUT/metrics/$tag/$dataset/$name.json" "$train/meta_nB$n.json"
     done
 }
 

@@ -4,6 +4,9 @@
 #   tiny_prepare OUT THREADS   synthetic data (tiny scale, seed 0), splits, tiny_c4 pre-trained on
 #                              synth_feature (PretrainConfig defaults) -> OUT/models/tiny_c4.pt
 #   export_test_gt DATASET     OUT/gt/DATASET/test.json
+#   score_model LABEL DATASET MODEL PRED METRICS META
+#                              predict the test split with MODEL into PRED, score it against the GT
+#                              with the RunMeta in META into METRICS (skipped when METRICS exists)
 # Each step is skipped when its output exists.
 
 timed() {
@@ -36,4 +39,13 @@ export_test_gt() {
     local dataset=$1 gt="$OUT/gt/$1/test.json"
     [ -f "$gt" ] || $FS export-gt --dataset "$dataset" --root "$OUT/data/$dataset" \
         --split "$OUT/splits/$dataset/test.txt" --out "$gt"
+}
+
+score_model() {
+    local label=$1 dataset=$2 model=$3 pred=$4 metrics=$5 meta=$6
+    [ -f "$metrics" ] && return 0
+    mkdir -p "$(dirname "$pred")" "$(dirname "$metrics")"
+    timed "predict_$label" $FS predict --model "$model" --dataset "$dataset" --root "$OUT/data/$dataset" \
+        --split "$OUT/splits/$dataset/test.txt" --out "$pred" --threads "$THREADS"
+    $FS evaluate --gt "$OUT/gt/$dataset/test.json" --pred "$pred" --out "$metrics" --meta-json "$meta" --no-coco
 }
