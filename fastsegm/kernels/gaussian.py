@@ -4,9 +4,11 @@ The exponent -gamma ||x - y||^2 (gamma = 1 / (2 sigma^2)) is produced by the GEM
 extra columns: [x, -gamma ||x||^2, 1] . [2 gamma y, 1, -gamma ||y||^2]. A block then costs the GEMM
 and one in-place exp (plus one widening copy when float64 rows are asked for): two or three passes
 over the block instead of five for "GEMM, add row and column norms, exp, convert" (each pass is
-also a thread synchronisation, which costs a scheduler tick on a loaded machine). Rounding can make the exponent
-of a near-duplicate pair slightly positive: k is then 1 + O(eps gamma (||x||^2 + ||y||^2)), within
-the rounding error of every other entry, so no clamp pass is spent on it.
+also a thread synchronisation, which costs a scheduler tick on a loaded machine). With wide
+features (d > m) the GEMM reads X directly and the two norm terms are added after it (see
+`KernelBlocks`). Rounding can make the exponent of a near-duplicate pair slightly positive: k is
+then 1 + O(eps gamma (||x||^2 + ||y||^2)), within the rounding error of every other entry, so no
+clamp pass is spent on it.
 
 The squared row norms are computed anyway, and a row with a NaN or inf has a non-finite norm: the
 blocks check them (b values) instead of a separate pass over X.
