@@ -18,7 +18,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "fastsegm.data.synth.commands",
     "fastsegm.models.commands",
     "fastsegm.features.commands",
-    "fastsegm.kernels.commands",
+    "fastsegm.bench_kernels_commands",
     "fastsegm.protocols.commands",
     "fastsegm.baselines.commands",
     "fastsegm.predict_commands",

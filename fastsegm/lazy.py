@@ -1,8 +1,8 @@
 """Lazy package exports (PEP 562): public names imported from their modules on first access.
 
-The `__init__` of fastsegm.data, .features, .models, .protocols and .baselines use it so that
-`fastsegm --help` (which imports each `commands` module) does not pull in torch, torchvision or
-pycocotools.
+The `__init__` of fastsegm.data, .data.synth, .kernels, .features, .models, .protocols and
+.baselines use it so that `fastsegm --help` (which imports each `commands` module) does not pull
+in torch, torchvision or pycocotools.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""`fastsegm bench-kernels`: the speed benchmark of the kernel solver (see kernels/benchmark.py)."""
+"""`fastsegm bench-kernels`: the speed benchmark of the kernel solver (see kernels/benchmark.py).
+
+Outside the `fastsegm.kernels` package (as predict_commands.py is outside its packages): that
+package imports torch on import, and `fastsegm --help` imports every command module.
+"""
 
 from __future__ import annotations
 
