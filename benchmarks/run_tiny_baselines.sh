@@ -23,7 +23,7 @@ SEED=0
 FS="fastsegm -q"
 HERE=$(dirname "$0")
 source "$HERE/tiny_prepare.sh"
-tiny_prepare "$OUT" "$THREADS"
+tiny_prepare
 
 budgets=$(python -c "import sys, yaml; print(','.join(f'{b:g}' for b in yaml.safe_load(open(sys.argv[1]))['time_budgets']))" "$CONFIG")
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Tiny scale, end to end: synthetic data, splits, pre-training of tiny_c4 on synth_feature, then
-# Ours, Ours Serial and O-OS on synth_ycbv and synth_ho3d (trial 0, seed 0), each evaluated on the
-# test split at its benchmark n_B, and the same protocols on a randomly initialised tiny_c4.
+# Ours, Ours Serial and O-OS on synth_ycbv and synth_ho3d (trial 0, seed 0), every model of their
+# n_B sweeps evaluated on the test split, Ours without the Stage-2 shuffle at its benchmark n_B,
+# and the same three protocols on a randomly initialised tiny_c4 (the control; RANDOM_INIT=0 skips it).
 #
 #   benchmarks/run_tiny_protocols.sh [OUT]      # default OUT=results/tiny
 #   THREADS=2 CONFIG=workflow/config/method_tiny.yaml benchmarks/run_tiny_protocols.sh
@@ -17,6 +18,7 @@ RUN=${RUN:-tiny}
 RANDOM_INIT=${RANDOM_INIT:-1}   # 0: skip the random-init control runs
 SEED=0
 FS="fastsegm -q"
+HERE=$(dirname "$0")
 mkdir -p "$OUT"
 
 benchmark_n_B() {  # benchmark_n_B DATASET PROTOCOL
@@ -25,10 +27,10 @@ print(r(load_method_config(sys.argv[1]), sys.argv[2], sys.argv[3])['benchmark_n_
 }
 
 # 1. Data, splits, pre-training (shared with run_tiny_baselines.sh), and the random-init twin.
-source "$(dirname "$0")/tiny_prepare.sh"
-tiny_prepare "$OUT" "$THREADS"
+source "$HERE/tiny_prepare.sh"
+tiny_prepare
 [ -f "$OUT/models/random_init.pt" ] || \
-    python benchmarks/tiny_protocols_summary.py random-init --like "$OUT/models/tiny_c4.pt" \
+    python "$HERE/tiny_protocols_summary.py" random-init --like "$OUT/models/tiny_c4.pt" \
         --out "$OUT/models/random_init.pt" --seed 0
 
 # 2. The three protocols on both targets (pre-trained network), then on the random network. The
@@ -71,7 +73,7 @@ for tag in pretrained random; do
 done
 
 # 3. The numbers.
-python benchmarks/tiny_protocols_summary.py summary --out "$OUT" --config "$CONFIG" --threads "$THREADS" \
+python "$HERE/tiny_protocols_summary.py" summary --out "$OUT" --config "$CONFIG" --threads "$THREADS" \
     $([ "$RANDOM_INIT" = 0 ] && echo --no-random)
 echo "wall clock per command (s):"
 cat "$OUT/wall_seconds.csv"

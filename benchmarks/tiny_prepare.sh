@@ -1,7 +1,7 @@
 # Sourced by the tiny-scale scripts (run_tiny_protocols.sh, run_tiny_baselines.sh): the steps they
-# share. Expects OUT and FS (the fastsegm command) to be set; defines
+# share. Expects OUT, THREADS and FS (the fastsegm command) to be set; defines
 #   timed LABEL CMD...         run CMD, append "LABEL,seconds" to OUT/wall_seconds.csv
-#   tiny_prepare OUT THREADS   synthetic data (tiny scale, seed 0), splits, tiny_c4 pre-trained on
+#   tiny_prepare               synthetic data (tiny scale, seed 0), splits, tiny_c4 pre-trained on
 #                              synth_feature (PretrainConfig defaults) -> OUT/models/tiny_c4.pt
 #   export_test_gt DATASET     OUT/gt/DATASET/test.json
 #   score_model LABEL DATASET MODEL PRED METRICS META
@@ -18,20 +18,19 @@ timed() {
 }
 
 tiny_prepare() {
-    local out=$1 threads=$2
-    mkdir -p "$out/models"
-    if [ ! -f "$out/data/synth.done" ]; then
-        timed synth $FS synth --scale tiny --seed 0 --out "$out/data"
-        touch "$out/data/synth.done"
+    mkdir -p "$OUT/models"
+    if [ ! -f "$OUT/data/synth.done" ]; then
+        timed synth $FS synth --scale tiny --seed 0 --out "$OUT/data"
+        touch "$OUT/data/synth.done"
     fi
     for dataset in synth_feature synth_ycbv synth_ho3d; do
-        [ -f "$out/splits/$dataset/test.txt" ] || \
-            $FS splits --dataset "$dataset" --root "$out/data/$dataset" --out "$out/splits/$dataset"
+        [ -f "$OUT/splits/$dataset/test.txt" ] || \
+            $FS splits --dataset "$dataset" --root "$OUT/data/$dataset" --out "$OUT/splits/$dataset"
     done
-    if [ ! -f "$out/models/tiny_c4.pt" ]; then
-        timed pretrain $FS pretrain --preset tiny_c4 --dataset synth_feature --root "$out/data/synth_feature" \
-            --split "$out/splits/synth_feature/train.txt" --out "$out/models/tiny_c4.pt" --seed 0 \
-            --threads "$threads"
+    if [ ! -f "$OUT/models/tiny_c4.pt" ]; then
+        timed pretrain $FS pretrain --preset tiny_c4 --dataset synth_feature --root "$OUT/data/synth_feature" \
+            --split "$OUT/splits/synth_feature/train.txt" --out "$OUT/models/tiny_c4.pt" --seed 0 \
+            --threads "$THREADS"
     fi
 }
 

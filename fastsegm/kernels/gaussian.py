@@ -95,9 +95,10 @@ class KernelBlocks:
         # Wide features (d > m): copying a block into the augmented rows costs more (b x d) than
         # adding the two norm terms to the exponent afterwards (b x m), so the GEMM reads X itself.
         self.direct = d > m
-        self.row_terms = torch.empty(max_rows, 1, dtype=Y.dtype, device=Y.device)
-        self.rows = torch.empty(0 if self.direct else max_rows, d + 2, dtype=Y.dtype, device=Y.device)
-        if not self.direct:
+        if self.direct:
+            self.row_terms = torch.empty(max_rows, 1, dtype=Y.dtype, device=Y.device)
+        else:
+            self.rows = torch.empty(max_rows, d + 2, dtype=Y.dtype, device=Y.device)
             self.rows[:, d + 1] = 1.0
         self.exponent = torch.empty(max_rows, m, dtype=Y.dtype, device=Y.device)
         out_dtype = out_dtype or Y.dtype

@@ -33,7 +33,8 @@ warmup_start_factor: 0.3333333333333333
 # within 4 points of its epoch-3 value); output layers still gained up to epoch 3-4. The paper's
 # counts (YCB-Video 3 / 8, HO-3D 1 / 6) fall with the dataset size; the two tiny sets have the
 # same size, so they get the same counts. Store features trains the same layers as output layers.
-# Cost (2 cores): ~1 min of training per dataset for the three selected models.
+# Cost (2 cores): about 75 s of training per dataset for the three selected models (synth_ycbv
+# 41.8 + 16.9 + 14.0 s, synth_ho3d 23.0 + 26.0 + 22.7 s in results/tiny).
 epochs:
   synth_ycbv: {full: 2, output_layers: 4, store_features: 4}
   synth_ho3d: {full: 2, output_layers: 4, store_features: 4}
@@ -41,8 +42,9 @@ epochs:
 checkpoint_every: 100
 # Budgets (seconds of training clock) of the trade-off curves, for the workflow to pass as
 # `--time-budget 1,2,5,10` (a run without that flag selects epochs instead). Ours trains in a few
-# seconds after acquisition at this scale (~4 s at n_B = 2 in a first tiny run), and a step of
-# full / output layers / store features takes about 0.13 / 0.05 / 0.04 s of one core, so 1-10 s span
+# seconds after acquisition at this scale (1.9 / 1.1 s at n_B = 2, 6.8 / 4.6 s at n_B = 10 on
+# synth_ycbv / synth_ho3d in results/tiny), and a step of full / output layers / store features
+# takes about 0.11 / 0.043 / 0.034 s on 2 cores (first-epoch clocks of that run), so 1-10 s span
 # "a few dozen steps" to "about one epoch of output layers": the curves cross Ours' time inside the
 # grid, and 4 points give their shape at ~35 s of training per dataset and baseline set.
 time_budgets: [1, 2, 5, 10]

@@ -53,10 +53,11 @@ datasets:
   # synth_ho3d: its validation frames come from training sequences, so they are near-copies of
   # training frames and the scores saturate (tune: 98-100 mAP50 for most detection points, 100
   # mAP50 segm for every segmentation point). The RPN pick is its tune winner (5 / 1e-5, 91.1
-  # bbox50); segmentation takes a point best on mAP70 segm (10 / 1e-5: 91.5; the range is 76-93);
-  # detection keeps synth_ycbv's value, which also scored 99 on synth_ho3d val (its literal winner,
-  # sigma 40 / lambda 1e-5, is one of several near-100 points and scored 50.5 against 53.5 mAP50
-  # segm on the test split in a check run: the saturated val cannot tell them apart).
+  # bbox50); segmentation takes a point near the top on mAP70 segm (10 / 1e-5: 91.5; the range is
+  # 76-93); detection keeps synth_ycbv's value, which also scored 99 on synth_ho3d val (its literal
+  # winner, sigma 40 / lambda 1e-5, is one of several near-100 points). The choice rests on that
+  # saturation, not on the test split; one check run on test with the literal winners (detection
+  # 40 / 1e-5, segmentation 5 / 1e-3) gave 50.5 mAP50 segm against 53.5 with these values.
   synth_ho3d:
     ours:
       heads: &ho3d_heads
