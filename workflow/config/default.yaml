@@ -1,18 +1,92 @@
-# Tiny scale: the embedded default. Synthetic datasets in the real formats, written by the DAG.
-# Every key is described (with its default) in workflow/schemas/config.schema.yaml.
+# The tiny scale, the workflow's embedded default: `snakemake --cores 2` builds paper_figures/tiny/
+# from nothing on 2 CPU cores. Synthetic datasets in the real formats, a tiny_c4 Mask R-CNN
+# pre-trained on the synthetic FEATURE-TASK inside the DAG, then every method of the paper on both
+# synthetic TARGET-TASKs. Every key is described, with its default, in
+# workflow/schemas/config.schema.yaml; docs/workflow.md explains the grid.
 
-# Name of the run: everything goes under results/{run}/ and paper_figures/{run}/.
+# Outputs go to results/tiny/ and paper_figures/tiny/.
 run: tiny
 
-# Synthetic data: the scale of `fastsegm synth` (micro for tests, tiny for the default report) and
-# its seed. Set `synthetic.enabled: false` and give `datasets.<name>.root` for real data.
-synthetic:
-  enabled: true
-  scale: tiny
-  seed: 0
-
-# The TARGET-TASKs to run, by manifest name (data_manifests/<name>.yaml).
+# Synthetic data (`fastsegm synth`); real data: synthetic.enabled false and datasets.<name>.root.
+synthetic: {enabled: true, scale: tiny, seed: 0}
+feature_dataset: synth_feature
 target_datasets: [synth_ycbv, synth_ho3d]
 
-# The FEATURE-TASK the Mask R-CNN is pre-trained on (tiny scale: in the DAG).
-feature_dataset: synth_feature
+# The FEATURE-TASK network: tiny_c4 pre-trained on synth_feature (PretrainConfig's defaults are the
+# tiny scale's; docs/method.md gives them).
+pretrain:
+  preset: tiny_c4
+  seed: 0
+
+# Torch threads per job: one per job lets Snakemake run two jobs side by side on 2 cores.
+threads: {pretrain: 2, train: 1, finetune: 1, predict: 1}
+
+# The rows of the tables, in table order.
+methods:
+  ours:           {protocol: ours, head: falkon, label: Ours, color: "#d62728"}
+  ours_serial:    {protocol: ours_serial, head: falkon, label: Ours Serial, color: "#ff7f0e"}
+  oos:            {protocol: oos, head: falkon, label: O-OS, color: "#9467bd"}
+  full:           {baseline: full, label: Mask R-CNN (full), color: "#1f77b4"}
+  output_layers:  {baseline: output_layers, label: Mask R-CNN (output layers), color: "#2ca02c"}
+  store_features: {baseline: store_features, label: Mask R-CNN (store features), color: "#17becf"}
+
+# Ablations: the 1-epoch / stream-order shuffling ablation, and the random-init control.
+variants:
+  no_shuffle: [ours, full, output_layers]
+  random_init: [ours]
+
+# Three trials of everything the tables and claims use; the budget curves and the control, which
+# no claim decides on, run one.
+trials: 3
+variant_trials: {budgets: 1, random_init: 1}
+
+# The kernel-head methods' n_B sweep (the trade-off curves) and the n_B of the tables.
+n_B: [2, 5, 10]
+benchmark_n_B: 10
+# The baselines' time budgets (seconds of training clock) for the trade-off curves.
+budgets_s: [1, 2, 5, 10]
+
+protocol_settings:
+  defaults:
+    # Minibootstrap batch size: 500, not the paper's 2000. With 200 training images, n_B = 10 at
+    # BS 2000 would ask 100 negatives per image and classifier (the paper's 11320 images ask 2).
+    BS: 500
+    extraction: {r: 0.3, float16: true}
+    heads:
+      # Nystrom centres below the paper's 1000 / 1000 / 500: a classifier sees a few thousand
+      # samples here, and with M = 1000 the first fit interpolates its negatives so closely that
+      # the Minibootstrap prunes nearly all of them as easy. sigma / lambda: tuned (below).
+      rpn: {M: 300, sigma: 5, lambda: 1.0e-3}
+      detection: {M: 300, sigma: 10, lambda: 1.0e-3}
+      segmentation: {M: 200, sigma: 20, lambda: 1.0e-3}
+  datasets:
+    synth_ycbv:
+      # Serial re-extracts F_d, F_s per n_B (its proposals come from the On-line RPN of that n_B)
+      # and O-OS has no On-line RPN: both run at the benchmark n_B, as the paper reports them.
+      ours_serial: {n_B: [10]}
+      oos: {n_B: [10]}
+    synth_ho3d:
+      ours_serial: {n_B: [10]}
+      oos: {n_B: [10]}
+
+# sigma / lambda per module, for each method on its own proposals, on the validation split.
+tuning:
+  enabled: true
+  methods: [ours, ours_serial, oos]
+  sigma: [5, 10, 20]
+  lambda: [1.0e-3, 1.0e-5]
+  n_B: 5
+
+# The Mask R-CNN baselines at tiny scale (docs/baselines.md gives the paper's values and why
+# these depart from them: a few hundred steps instead of tens of thousands).
+baseline_settings:
+  lr: 0.01
+  momentum: 0.9
+  weight_decay: 1.0e-4
+  batch_size: 1
+  warmup_epochs: 0.1
+  warmup_start_factor: 0.3333333333333333
+  epochs:
+    synth_ycbv: {full: 2, output_layers: 4, store_features: 4}
+    synth_ho3d: {full: 2, output_layers: 4, store_features: 4}
+  checkpoint_every: 100

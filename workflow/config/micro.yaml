@@ -1,18 +1,60 @@
-# Micro scale: the test suite exercises every rule on a handful of images.
-# Every key is described (with its default) in workflow/schemas/config.schema.yaml.
-
-# Name of the run: everything goes under results/{run}/ and paper_figures/{run}/.
+# The micro scale: the test suite runs every rule of the DAG on a handful of synthetic images
+# (tests/workflow). Results mean nothing at this size; the run checks the wiring, the files and
+# the determinism. Every key is described in workflow/schemas/config.schema.yaml.
 run: micro
-
-# Synthetic data: the scale of `fastsegm synth` (micro for tests, tiny for the default report) and
-# its seed. Set `synthetic.enabled: false` and give `datasets.<name>.root` for real data.
-synthetic:
-  enabled: true
-  scale: micro
-  seed: 0
-
-# The TARGET-TASKs to run, by manifest name (data_manifests/<name>.yaml).
-target_datasets: [synth_ycbv, synth_ho3d]
-
-# The FEATURE-TASK the Mask R-CNN is pre-trained on (tiny scale: in the DAG).
+synthetic: {enabled: true, scale: micro, seed: 0}
 feature_dataset: synth_feature
+target_datasets: [synth_ycbv]
+
+pretrain:
+  preset: tiny_c4
+  seed: 0
+  settings:
+    iterations: 150
+    batch_size: 2
+    warmup_iterations: 10
+    checkpoint_every: 1000
+    # tiny_c4 at micro width: a fraction of a second per step on one core.
+    preset_options: {width: 32, head_width: 64, bottleneck: 16, mask_width: 16,
+                     rpn_post_nms_top_n_train: 100, box_batch_size_per_image: 32}
+
+threads: {pretrain: 1, train: 1, finetune: 1, predict: 1}
+
+methods:
+  ours:           {protocol: ours, head: falkon, label: Ours}
+  ours_serial:    {protocol: ours_serial, head: falkon, label: Ours Serial}
+  oos:            {protocol: oos, head: falkon, label: O-OS}
+  full:           {baseline: full, label: Mask R-CNN (full)}
+  output_layers:  {baseline: output_layers, label: Mask R-CNN (output layers)}
+  store_features: {baseline: store_features, label: Mask R-CNN (store features)}
+variants:
+  no_shuffle: [ours, full]
+  random_init: [ours]
+
+trials: 2
+variant_trials: {budgets: 1, random_init: 1, no_shuffle: 1}
+n_B: [2, 3]
+benchmark_n_B: 3
+budgets_s: [0.5, 1]
+
+protocol_settings:
+  defaults:
+    BS: 50
+    heads: {rpn: {M: 100}, detection: {M: 100}, segmentation: {M: 100}}
+  datasets:
+    synth_ycbv:
+      ours_serial: {n_B: [3]}
+      oos: {n_B: [3]}
+
+tuning:
+  enabled: true
+  methods: [ours]
+  sigma: [10, 20]
+  lambda: [1.0e-3]
+  n_B: 2
+
+baseline_settings:
+  lr: 0.01
+  warmup_epochs: 0.1
+  epochs: 1
+  checkpoint_every: 1000

@@ -1,38 +1,57 @@
-# Small helpers shared by the rules: paths and input functions (no logic beyond naming files).
+# Names and input functions shared by the rules. No logic of its own: fastsegm.plan expands the
+# grid of the config and names every file; these helpers hand its answers to the rules.
+import json
 
-RUN = config["run"]
-SYNTHETIC = config["synthetic"]["enabled"]
-ALL_DATASETS = [config["feature_dataset"]] + list(config["target_datasets"])
+from snakemake.exceptions import WorkflowError
+
+from fastsegm.plan import BASE_VARIANT, Plan, PlanError, format_float_list
+
+try:
+    PLAN = Plan(config)
+except PlanError as exc:
+    raise WorkflowError(str(exc)) from None
+
+RUN = PLAN.run
+R = PLAN.root
+FIG = PLAN.figures
+SETTINGS = PLAN.config
+THREADS = SETTINGS["threads"]
+DEVICE = f"--device {SETTINGS['device']}" if SETTINGS["device"] else ""
+# Runtime (minutes) and memory (MB) requests: at paper scale on a cluster they matter, at tiny
+# scale they only have to be generous. gpu: 1 for the torch-heavy steps when a device is asked for.
+GPU = 1 if (SETTINGS["device"] or "").startswith("cuda") else 0
+BIG = not PLAN.synthetic
 
 
-def dataset_root(name):
-    """Where a dataset lives: written by `synth` at tiny/micro scale, else the configured root."""
-    if SYNTHETIC:
-        return f"results/{RUN}/data/{name}"
-    return config["datasets"][name]["root"]
-
-
-def root_of_dataset(wildcards):
-    """Input function: the root folder of the dataset named by the `dataset` wildcard."""
-    return dataset_root(wildcards.dataset)
+def minutes(tiny, paper):
+    return paper if BIG else tiny
 
 
 def synth_marker(wildcards):
     """The synth rule's completion marker when the data are synthetic (nothing for real data)."""
-    return [f"results/{RUN}/data/synth.done"] if SYNTHETIC else []
+    return [PLAN.synth_marker] if PLAN.synthetic else []
+
+
+def dataset_root(wildcards):
+    return PLAN.dataset_root(wildcards.dataset)
 
 
 def split_options(wildcards):
-    """Optional --keyframes / --val-list arguments of `fastsegm splits` for a real dataset."""
-    settings = {} if SYNTHETIC else config["datasets"].get(wildcards.dataset, {})
-    options = []
-    if "keyframes" in settings:
-        options += ["--keyframes", settings["keyframes"]]
-    if "val_list" in settings:
-        options += ["--val-list", settings["val_list"]]
-    return " ".join(options)
+    return " ".join(PLAN.split_options(wildcards.dataset))
 
 
-def all_outputs():
-    """What `rule all` builds: everything the stages implemented so far produce."""
-    return expand(f"results/{RUN}/splits/{{dataset}}/train.txt", dataset=ALL_DATASETS)
+def split_file(dataset, which):
+    return PLAN.split(dataset, which)
+
+
+def settings_json(wildcards):
+    return PLAN.settings_json(wildcards.dataset, wildcards.method)
+
+
+def tuned_config(dataset, method):
+    """The tune step's best.yaml for a tuned method (an input and a second --config), else nothing."""
+    return [f"{PLAN.tuning_dir(dataset, method)}/best.yaml"] if PLAN.tuned(dataset, method) else []
+
+
+def all_targets():
+    return PLAN.all_targets()

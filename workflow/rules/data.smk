@@ -1,44 +1,65 @@
-# Data stage: synthetic datasets (tiny / micro scale) and the split lists of every dataset.
+# Data stage: the synthetic datasets (tiny / micro scale), the split lists of every dataset and the
+# test ground truth of every TARGET-TASK.
 
 
 rule write_synthetic_data:
     output:
-        touch(f"results/{RUN}/data/synth.done"),
+        touch(PLAN.synth_marker),
     params:
-        out=f"results/{RUN}/data",
-        scale=config["synthetic"]["scale"],
-        seed=config["synthetic"]["seed"],
+        out=f"{R}/data",
+        scale=SETTINGS["synthetic"]["scale"],
+        seed=SETTINGS["synthetic"]["seed"],
     log:
-        f"results/{RUN}/logs/synth.log",
+        f"{R}/logs/write_synthetic_data.log",
     benchmark:
-        f"results/{RUN}/benchmarks/synth.tsv"
+        f"{R}/benchmarks/write_synthetic_data.tsv"
     threads: 1
     resources:
         mem_mb=2000,
         runtime=10,
     shell:
-        "fastsegm synth --scale {params.scale} --seed {params.seed} --out {params.out} > {log} 2>&1"
+        "fastsegm -q synth --scale {params.scale} --seed {params.seed} --out {params.out} > {log} 2>&1"
 
 
 rule materialise_splits:
     input:
         synth_marker,
     output:
-        train=f"results/{RUN}/splits/{{dataset}}/train.txt",
-        val=f"results/{RUN}/splits/{{dataset}}/val.txt",
-        test=f"results/{RUN}/splits/{{dataset}}/test.txt",
+        train=f"{R}/splits/{{dataset}}/train.txt",
+        val=f"{R}/splits/{{dataset}}/val.txt",
+        test=f"{R}/splits/{{dataset}}/test.txt",
     params:
-        root=root_of_dataset,
+        root=dataset_root,
         options=split_options,
-        out=f"results/{RUN}/splits/{{dataset}}",
+        out=f"{R}/splits/{{dataset}}",
     log:
-        f"results/{RUN}/logs/splits_{{dataset}}.log",
+        f"{R}/logs/materialise_splits/{{dataset}}.log",
     benchmark:
-        f"results/{RUN}/benchmarks/splits_{{dataset}}.tsv"
+        f"{R}/benchmarks/materialise_splits/{{dataset}}.tsv"
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=5,
+        runtime=minutes(5, 30),
     shell:
-        "fastsegm splits --dataset {wildcards.dataset} --root {params.root} {params.options}"
+        "fastsegm -q splits --dataset {wildcards.dataset} --root {params.root} {params.options}"
         " --out {params.out} > {log} 2>&1"
+
+
+rule export_test_gt:
+    input:
+        split=f"{R}/splits/{{dataset}}/test.txt",
+    output:
+        f"{R}/gt/{{dataset}}/test.json",
+    params:
+        root=dataset_root,
+    log:
+        f"{R}/logs/export_test_gt/{{dataset}}.log",
+    benchmark:
+        f"{R}/benchmarks/export_test_gt/{{dataset}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=minutes(5, 60),
+    shell:
+        "fastsegm -q export-gt --dataset {wildcards.dataset} --root {params.root} --split {input.split}"
+        " --out {output} > {log} 2>&1"

@@ -1,37 +1,284 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-description: Configuration of the fastsegm workflow (defaults are those of the tiny scale).
+description: >-
+  Configuration of the fastsegm workflow. Every key is described here with its default (the tiny
+  scale's); unknown keys are rejected. `fastsegm.plan.check_config` applies it before any job runs,
+  and the message of a bad value names the key. docs/workflow.md explains the grid.
 type: object
+additionalProperties: false
+$defs:
+  positive_int: {type: integer, minimum: 1}
+  n_B_list:
+    type: array
+    items: {type: integer, minimum: 1}
+    minItems: 1
+  head_module:
+    type: object
+    description: Settings of one on-line module's learners (fastsegm.heads config).
+    additionalProperties: false
+    properties:
+      classifier: {type: string, description: Registered head name (usually set by the method's `head` key).}
+      sigma: {type: number, exclusiveMinimum: 0, description: Gaussian kernel width on the normalised features.}
+      lambda: {type: number, minimum: 0, description: Classifier penalty (as in the falkon library).}
+      M: {type: integer, minimum: 1, description: Nystrom centres.}
+      maxiter: {type: integer, minimum: 1, description: Conjugate-gradient iterations.}
+      center_selection: {type: string, enum: [balanced, uniform], description: How centres are drawn.}
+      classifier_options: {type: object, description: Extra settings a registered head reads.}
+      reg_lambda: {type: number, minimum: 0, description: RLS box-regressor penalty (RPN and detection).}
+      easy_threshold: {type: number, description: Minibootstrap pruning threshold (score below = easy).}
+      hard_threshold: {type: number, description: Minibootstrap hard-negative threshold (score above = hard).}
+  protocol_section:
+    type: object
+    description: Settings of the kernel-head protocols (a method config section, docs/method.md).
+    additionalProperties: false
+    properties:
+      BS: {$ref: "#/$defs/positive_int", description: Minibootstrap batch size (negatives per batch and classifier).}
+      n_B: {$ref: "#/$defs/n_B_list", description: The n_B sweep (one extraction at the largest serves all).}
+      benchmark_n_B: {$ref: "#/$defs/positive_int", description: The n_B the tables and claims report.}
+      extraction:
+        type: object
+        description: Feature extraction and sampling settings (fastsegm extract).
+        additionalProperties: false
+        properties:
+          r: {type: number, exclusiveMinimum: 0, maximum: 1, description: Fraction of mask pixels kept per instance.}
+          float16: {type: boolean, description: Store the cache in float16.}
+          shard_size: {$ref: "#/$defs/positive_int", description: Images per cache shard.}
+          batch_size: {$ref: "#/$defs/positive_int", description: Images per forward pass.}
+          rpn_pos_iou: {type: number, description: Anchor positive IoU (> 0.7).}
+          rpn_neg_iou: {type: number, description: Anchor negative IoU (< 0.3).}
+          rpn_reg_iou: {type: [number, "null"], description: Regression sample IoU (null = the positives).}
+          det_pos_iou: {type: number, description: RoI positive IoU (> 0.6).}
+          det_neg_iou: {type: number, description: RoI negative IoU (< 0.3).}
+          pre_nms_top_n: {$ref: "#/$defs/positive_int", description: Proposals before NMS.}
+          post_nms_top_n: {$ref: "#/$defs/positive_int", description: Proposals after NMS.}
+          nms_thresh: {type: number, description: Proposal NMS IoU.}
+      heads:
+        type: object
+        description: Learners of the three on-line modules.
+        additionalProperties: false
+        properties:
+          rpn: {$ref: "#/$defs/head_module"}
+          detection: {$ref: "#/$defs/head_module"}
+          segmentation: {$ref: "#/$defs/head_module"}
+          normalization:
+            type: object
+            additionalProperties: false
+            description: Feature normalisation (x - mu) * target_norm / m.
+            properties:
+              target_norm: {type: number, exclusiveMinimum: 0}
+              centred: {type: boolean, description: "m from centred vectors (false: the authors' raw norm)."}
+          seed: {type: [integer, "null"], description: Base seed of the classifiers (null = the trial's).}
+  baseline_section:
+    type: object
+    description: Settings of the Mask R-CNN baselines (fastsegm finetune, docs/baselines.md).
+    additionalProperties: false
+    properties:
+      lr: {type: number, exclusiveMinimum: 0, description: SGD learning rate after the warm-up.}
+      momentum: {type: number, minimum: 0, description: SGD momentum.}
+      weight_decay: {type: number, minimum: 0, description: L2 weight decay.}
+      batch_size: {$ref: "#/$defs/positive_int", description: Images per step.}
+      warmup_iterations: {type: integer, minimum: 0, description: Linear warm-up steps.}
+      warmup_epochs: {type: [number, "null"], minimum: 0, description: Warm-up as a fraction of an epoch (wins over warmup_iterations).}
+      warmup_start_factor: {type: number, exclusiveMinimum: 0, maximum: 1, description: Warm-up starts at lr times this.}
+      epochs:
+        description: "Maximum epochs (the best validation epoch is kept): a number, or {dataset: {baseline: N}, default: N}."
+        oneOf:
+          - {$ref: "#/$defs/positive_int"}
+          - type: object
+            additionalProperties:
+              oneOf:
+                - {$ref: "#/$defs/positive_int"}
+                - type: object
+                  additionalProperties: {$ref: "#/$defs/positive_int"}
+      budget_max_epochs: {$ref: "#/$defs/positive_int", description: Epoch cap of a time-budget run.}
+      grad_clip_norm: {type: [number, "null"], description: Gradient-norm clipping (null = off).}
+      checkpoint_every: {$ref: "#/$defs/positive_int", description: Iterations between resumable checkpoints.}
+      store_dtype: {type: string, enum: [float32, float16, bfloat16], description: dtype of store_features' maps.}
 properties:
   run:
     type: string
+    pattern: "^[A-Za-z0-9_.-]+$"
     description: Name of the run; outputs go to results/{run}/ and paper_figures/{run}/.
     default: tiny
+  seed:
+    type: integer
+    description: Seed of trial 0; trial t uses seed + t (its sampling, its order, its heads).
+    default: 0
   synthetic:
     type: object
+    additionalProperties: false
     description: Write the synthetic datasets with `fastsegm synth` instead of reading real data.
+    default: {}
     properties:
       enabled: {type: boolean, default: true, description: Use synthetic datasets.}
       scale: {type: string, enum: [micro, tiny], default: tiny, description: Size of the synthetic sets.}
       seed: {type: integer, default: 0, description: Seed of the generator (deterministic output).}
-    default: {}
   target_datasets:
     type: array
     items: {type: string}
+    minItems: 1
     description: TARGET-TASK manifest names (data_manifests/<name>.yaml) to run.
     default: [synth_ycbv, synth_ho3d]
   feature_dataset:
     type: string
-    description: FEATURE-TASK manifest name used for pre-training.
+    description: FEATURE-TASK manifest name used for pre-training (unused when weights are given).
     default: synth_feature
   datasets:
     type: object
     description: "Per-dataset settings for real data, e.g. {ycbv: {root: /data/ycbv}}."
+    default: {}
     additionalProperties:
       type: object
+      additionalProperties: false
       properties:
         root: {type: string, description: Dataset root folder.}
         keyframes: {type: string, description: YCB-Video keyframe list (image_sets/keyframe.txt).}
         val_list: {type: string, description: A published validation list to use instead of the seeded draw.}
-      required: [root]
+  ycbv_root: {type: [string, "null"], default: null, description: "Shortcut for datasets.ycbv.root (`--config ycbv_root=DIR`)."}
+  ho3d_root: {type: [string, "null"], default: null, description: "Shortcut for datasets.ho3d.root (`--config ho3d_root=DIR`)."}
+  coco_weights: {type: [string, "null"], default: null, description: "Shortcut for pretrain.weights: the COCO Mask R-CNN weights file."}
+  device: {type: [string, "null"], default: null, description: "torch device of every job (null: cuda when available, else cpu)."}
+  threads:
+    type: object
+    additionalProperties: false
+    description: Torch threads of one job of each step (Snakemake runs jobs side by side on the cores).
     default: {}
+    properties:
+      pretrain: {$ref: "#/$defs/positive_int", default: 2, description: Threads of the pre-training job (it runs alone).}
+      train: {$ref: "#/$defs/positive_int", default: 1, description: Threads of a train_method / tune_method job.}
+      finetune: {$ref: "#/$defs/positive_int", default: 1, description: Threads of a finetune_baseline job.}
+      predict: {$ref: "#/$defs/positive_int", default: 1, description: Threads of a predict_models job.}
+  pretrain:
+    type: object
+    additionalProperties: false
+    description: The FEATURE-TASK network.
+    default: {}
+    properties:
+      preset: {type: string, enum: [tiny_c4, r50_c4, r50_fpn], default: tiny_c4, description: Backbone preset.}
+      weights: {type: [string, "null"], default: null, description: "A weights file used as the FEATURE-TASK model (no pre-training)."}
+      require_weights: {type: boolean, default: false, description: "Stop unless a weights file is given (paper scale)."}
+      seed: {type: integer, default: 0, description: Seed of the pre-training.}
+      settings:
+        type: object
+        additionalProperties: false
+        description: PretrainConfig fields (fastsegm pretrain --config).
+        default: {}
+        properties:
+          iterations: {$ref: "#/$defs/positive_int", description: Optimizer steps.}
+          epochs: {type: [number, "null"], description: Epochs instead of iterations.}
+          batch_size: {$ref: "#/$defs/positive_int", description: Images per step.}
+          lr: {type: number, exclusiveMinimum: 0, description: AdamW learning rate.}
+          weight_decay: {type: number, minimum: 0}
+          warmup_iterations: {type: integer, minimum: 0}
+          warmup_start_factor: {type: number, exclusiveMinimum: 0, maximum: 1}
+          final_lr_factor: {type: number, minimum: 0, maximum: 1}
+          grad_clip_norm: {type: [number, "null"]}
+          hflip: {type: boolean}
+          checkpoint_every: {$ref: "#/$defs/positive_int"}
+          log_every: {$ref: "#/$defs/positive_int"}
+          preset_options: {type: object, description: Options of the preset builder (widths, samplers).}
+  methods:
+    type: object
+    minProperties: 1
+    description: >-
+      The rows of the tables, in table order: a kernel-head method ({protocol, head}) or a Mask R-CNN
+      baseline ({baseline}); `label` and `color` are how the report shows it; `settings` overrides
+      protocol_settings / baseline_settings for this method only.
+    default:
+      ours: {protocol: ours, head: falkon, label: Ours, color: "#d62728"}
+      ours_serial: {protocol: ours_serial, head: falkon, label: Ours Serial, color: "#ff7f0e"}
+      oos: {protocol: oos, head: falkon, label: O-OS, color: "#9467bd"}
+      full: {baseline: full, label: Mask R-CNN (full), color: "#1f77b4"}
+      output_layers: {baseline: output_layers, label: Mask R-CNN (output layers), color: "#2ca02c"}
+      store_features: {baseline: store_features, label: Mask R-CNN (store features), color: "#17becf"}
+    propertyNames: {pattern: "^[a-z][a-z0-9_]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        protocol: {type: string, description: "ours, ours_serial, oos (or a plugin protocol)."}
+        head: {type: string, description: "Registered classifier head of every module (default falkon)."}
+        baseline: {type: string, enum: [full, output_layers, store_features]}
+        label: {type: string, description: The method's name in tables and figures.}
+        color: {type: string, description: Matplotlib colour of the method in figures.}
+        settings: {type: object, description: Overrides of this method's settings (same keys as protocol_settings.defaults or baseline_settings).}
+      oneOf:
+        - required: [protocol]
+          not: {required: [baseline]}
+        - required: [baseline]
+          not: {anyOf: [{required: [protocol]}, {required: [head]}]}
+  variants:
+    type: object
+    additionalProperties: false
+    description: The ablations, each a list of methods it runs for.
+    default: {no_shuffle: [ours, full, output_layers], random_init: [ours]}
+    properties:
+      no_shuffle:
+        type: array
+        items: {type: string}
+        default: []
+        description: "Kernel heads: negatives in stream order (no Stage-2 shuffle); baselines: 1 epoch in stream order."
+      random_init:
+        type: array
+        items: {type: string}
+        default: []
+        description: The control on a randomly initialised network of the same preset (the features matter).
+  trials:
+    $ref: "#/$defs/positive_int"
+    default: 3
+    description: Trials of every configuration (each its own seed and extraction).
+  variant_trials:
+    type: object
+    additionalProperties: false
+    default: {budgets: 1, random_init: 1}
+    description: Fewer trials for the configurations no claim decides on (the budget curves, the control).
+    properties:
+      base: {$ref: "#/$defs/positive_int"}
+      no_shuffle: {$ref: "#/$defs/positive_int"}
+      random_init: {$ref: "#/$defs/positive_int"}
+      budgets: {$ref: "#/$defs/positive_int"}
+  n_B:
+    $ref: "#/$defs/n_B_list"
+    default: [2, 5, 10]
+    description: The kernel-head methods' n_B sweep (protocol_settings may override per dataset and protocol).
+  benchmark_n_B:
+    $ref: "#/$defs/positive_int"
+    default: 10
+    description: The n_B of the tables and claims (protocol_settings may override).
+  budgets_s:
+    type: array
+    items: {type: number, exclusiveMinimum: 0}
+    default: [1, 2, 5, 10]
+    description: Training-clock budgets (s) at which each baseline is evaluated for the trade-off curves ([] = none).
+  protocol_settings:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "The kernel-head settings: defaults < datasets.D.all < datasets.D.<protocol> < methods.M.settings."
+    properties:
+      defaults: {$ref: "#/$defs/protocol_section", default: {}}
+      datasets:
+        type: object
+        default: {}
+        additionalProperties:
+          type: object
+          additionalProperties: {$ref: "#/$defs/protocol_section"}
+  baseline_settings:
+    $ref: "#/$defs/baseline_section"
+    default: {}
+  tuning:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Cross-validation of sigma / lambda per module, for each method, on the validation split.
+    properties:
+      enabled: {type: boolean, default: true, description: Tune (false - train with the settings as given).}
+      methods:
+        type: array
+        items: {type: string}
+        default: [ours, ours_serial, oos]
+        description: The methods tuned (each on its own proposals).
+      sigma: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, default: [5, 10, 20], description: sigma grid.}
+      lambda: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, default: [1.0e-3, 1.0e-5], description: lambda grid.}
+      n_B: {type: [integer, "null"], minimum: 1, default: null, description: "n_B to tune at (null - the benchmark n_B)."}
+      seed: {type: integer, default: 0, description: Seed of the tuning run's extraction.}
 required: [run]

@@ -1,0 +1,410 @@
+"""The experiment grid of a workflow config, and the name of every file in it (torch-free).
+
+`Plan(config)` checks a workflow config against `workflow/schemas/config.schema.yaml` (types,
+unknown keys, defaults), then expands its `methods:` table x variants x datasets x trials into
+`TrainingRun`s and names every file the DAG reads or writes. The Snakemake rules' input functions
+(`workflow/rules/common.smk`) and the tests both call it, so a file has one name in one place.
+
+Results layout (docs/results.md)::
+
+    results/{run}/data/ splits/{dataset}/ gt/{dataset}/test.json models/ provenance.json
+    results/{run}/{dataset}/{method}/settings.yaml       resolved settings of one method
+    results/{run}/{dataset}/{method}/tuning/             tune.csv, best.yaml (tuned sigma / lambda)
+    results/{run}/{dataset}/{method}/{variant}/trial{t}/ models/ (+ models.json, timing.csv),
+                                                          predictions/, metrics/
+    results/{run}/results.csv, timings.csv, methods.yaml  the tidy tables and what the report needs
+    paper_figures/{run}/                                 report.md, tables/, figures/, timings/
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import math
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+SCHEMA_PATH = Path(__file__).resolve().parent.parent / "workflow" / "schemas" / "config.schema.yaml"
+#: The variant of a method's own configuration (the folder name; meta.variant is null for it).
+BASE_VARIANT = "base"
+#: The baselines of the paper (fastsegm finetune --baseline).
+BASELINES = ("full", "output_layers", "store_features")
+#: Where the README explains each dataset's layout (quoted when a root is missing).
+DATA_SECTION = "README.md, section 'Real data (paper scale)'"
+
+
+class PlanError(ValueError):
+    """A workflow config that cannot be run: the message names the key and what was expected."""
+
+
+def budget_label(budget: float) -> str:
+    """The file label of a time budget in seconds: 5 -> '5', 2.5 -> '2.5' (as `fastsegm finetune`)."""
+    return f"{float(budget):g}"
+
+
+def merge(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """`update` over `base`: nested mappings merge key by key, anything else replaces."""
+    merged = copy.deepcopy(dict(base))
+    for key, value in update.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = merge(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainingRun:
+    """One training folder: a method's variant on one dataset for one trial.
+
+    kind: "protocol" (kernel heads; `fastsegm train`) or "baseline" (`fastsegm finetune`).
+    models: the stems of the model files the run writes (models/{stem}.pt), in a fixed order.
+    """
+
+    dataset: str
+    method: str
+    variant: str
+    trial: int
+    seed: int
+    kind: str
+    models: tuple[str, ...]
+    folder: str
+
+    @property
+    def wildcards(self) -> dict[str, str]:
+        return {"dataset": self.dataset, "method": self.method, "variant": self.variant,
+                "trial": str(self.trial)}
+
+    def model_files(self) -> list[str]:
+        return [f"{self.folder}/models/{stem}.pt" for stem in self.models]
+
+    def prediction_files(self) -> list[str]:
+        return [f"{self.folder}/predictions/{stem}.json" for stem in self.models]
+
+    def metrics_files(self) -> list[str]:
+        return [f"{self.folder}/metrics/{stem}.json" for stem in self.models]
+
+    @property
+    def index_file(self) -> str:
+        return f"{self.folder}/models/models.json"
+
+    @property
+    def timing_file(self) -> str:
+        return f"{self.folder}/models/timing.csv"
+
+
+def load_schema(path: str | Path = SCHEMA_PATH) -> dict[str, Any]:
+    """The workflow config's JSON schema (YAML on disk)."""
+    import yaml
+
+    with open(path, encoding="utf-8") as handle:
+        return yaml.safe_load(handle)
+
+
+def _key_path(error: Any) -> str:
+    return ".".join(str(part) for part in error.absolute_path) or "(top level)"
+
+
+def _fill_defaults(value: Any, schema: Mapping[str, Any]) -> Any:
+    """A copy of `value` with the schema's defaults filled in, object by object."""
+    if isinstance(value, dict) and schema.get("type") == "object":
+        out = dict(value)
+        properties = schema.get("properties", {})
+        for key, sub in properties.items():
+            if key not in out and "default" in sub:
+                out[key] = copy.deepcopy(sub["default"])
+            if key in out:
+                out[key] = _fill_defaults(out[key], sub)
+        extra = schema.get("additionalProperties")
+        if isinstance(extra, Mapping):
+            for key in out:
+                if key not in properties:
+                    out[key] = _fill_defaults(out[key], extra)
+        return out
+    return value
+
+
+def check_config(config: Mapping[str, Any], schema: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The config with defaults filled in. Raises PlanError naming the first bad key (types,
+    allowed values, unknown keys), after the schema's defaults are applied."""
+    import jsonschema
+
+    schema = load_schema() if schema is None else schema
+    filled = _fill_defaults(json.loads(json.dumps(dict(config))), schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(filled), key=lambda e: (list(e.absolute_path), e.message))
+    if errors:
+        first = errors[0]
+        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+        raise PlanError(f"config key {_key_path(first)}: {first.message}{more}; every key is described "
+                        f"in workflow/schemas/config.schema.yaml")
+    return filled
+
+
+class Plan:
+    """The grid of a (checked) workflow config and the paths of its files."""
+
+    def __init__(self, config: Mapping[str, Any], schema: Mapping[str, Any] | None = None):
+        self.config = check_config(config, schema)
+        self.run = self.config["run"]
+        self.root = f"results/{self.run}"
+        self.figures = f"paper_figures/{self.run}"
+        self._check_methods()
+        self._check_data()
+
+    # -- checks beyond the schema ------------------------------------------------------------
+    def _check_methods(self) -> None:
+        methods = self.config["methods"]
+        for variant, names in self.config["variants"].items():
+            for name in names:
+                if name not in methods:
+                    raise PlanError(f"config key variants.{variant}: {name!r} is not a key of methods "
+                                    f"({', '.join(methods)})")
+                if variant == "random_init" and "protocol" not in methods[name]:
+                    raise PlanError(f"config key variants.random_init: {name!r} is a baseline; the "
+                                    f"random-init control is for kernel-head methods")
+        for name in self.config["tuning"]["methods"]:
+            if name not in methods or "protocol" not in methods[name]:
+                raise PlanError(f"config key tuning.methods: {name!r} is not a kernel-head method of methods")
+
+    def _check_data(self) -> None:
+        if self.synthetic:
+            return
+        for name in self.datasets:
+            if not self.dataset_settings(name).get("root"):
+                raise PlanError(f"config key datasets.{name}.root is not set: the folder of dataset "
+                                f"{name!r} (or the shortcut `{name}_root=DIR` on the command line); "
+                                f"its layout is in {DATA_SECTION}")
+        if self.config["pretrain"]["require_weights"] and not self.feature_weights:
+            raise PlanError(f"config key coco_weights is not set: the {self.config['pretrain']['preset']} "
+                            f"weights file of the FEATURE-TASK (`--config coco_weights=FILE`); see {DATA_SECTION}")
+
+    # -- datasets ----------------------------------------------------------------------------
+    @property
+    def synthetic(self) -> bool:
+        return bool(self.config["synthetic"]["enabled"])
+
+    @property
+    def targets(self) -> list[str]:
+        return list(self.config["target_datasets"])
+
+    @property
+    def datasets(self) -> list[str]:
+        """Every dataset the run reads: the FEATURE-TASK (unless weights are given) and the targets."""
+        feature = [] if self.feature_weights else [self.config["feature_dataset"]]
+        return feature + self.targets
+
+    def dataset_settings(self, name: str) -> dict[str, Any]:
+        settings = dict(self.config["datasets"].get(name, {}))
+        shortcut = self.config.get(f"{name}_root")
+        if shortcut:
+            settings["root"] = shortcut
+        return settings
+
+    def dataset_root(self, name: str) -> str:
+        if self.synthetic:
+            return f"{self.root}/data/{name}"
+        return self.dataset_settings(name)["root"]
+
+    def split_options(self, name: str) -> list[str]:
+        settings = {} if self.synthetic else self.dataset_settings(name)
+        options = []
+        for key, flag in (("keyframes", "--keyframes"), ("val_list", "--val-list")):
+            if settings.get(key):
+                options += [flag, settings[key]]
+        return options
+
+    @property
+    def synth_marker(self) -> str:
+        return f"{self.root}/data/synth.done"
+
+    def split(self, dataset: str, which: str) -> str:
+        return f"{self.root}/splits/{dataset}/{which}.txt"
+
+    def test_gt(self, dataset: str) -> str:
+        return f"{self.root}/gt/{dataset}/test.json"
+
+    # -- models ------------------------------------------------------------------------------
+    @property
+    def feature_weights(self) -> str | None:
+        """A weights file to import as the FEATURE-TASK model (no pre-training), or None."""
+        return self.config.get("coco_weights") or self.config["pretrain"]["weights"]
+
+    @property
+    def feature_model(self) -> str:
+        return f"{self.root}/models/feature_model.pt"
+
+    @property
+    def random_init_model(self) -> str:
+        return f"{self.root}/models/random_init.pt"
+
+    @property
+    def provenance(self) -> str:
+        return f"{self.root}/provenance.json"
+
+    # -- methods -----------------------------------------------------------------------------
+    @property
+    def methods(self) -> dict[str, dict[str, Any]]:
+        return self.config["methods"]
+
+    def head(self, method: str) -> str | None:
+        """The classifier head of a kernel-head method (falkon unless the table says), None for a baseline."""
+        entry = self.methods[method]
+        return entry.get("head", "falkon") if "protocol" in entry else None
+
+    def kind(self, method: str) -> str:
+        return "protocol" if "protocol" in self.methods[method] else "baseline"
+
+    def method_settings(self, dataset: str, method: str) -> dict[str, Any]:
+        """The resolved settings of one method on one dataset: what its settings file holds.
+
+        Protocols: a method config section (BS, n_B, benchmark_n_B, extraction, heads) from
+        protocol_settings.defaults < datasets.D.all < datasets.D.<protocol> < methods.M.settings.
+        Baselines: finetune settings from baseline_settings < methods.M.settings, with `epochs`
+        resolved for this dataset and baseline. Only what the method reads, so changing one
+        method's values changes no other method's file."""
+        entry = self.methods[method]
+        if self.kind(method) == "protocol":
+            protocols = self.config["protocol_settings"]
+            section = merge({"n_B": self.config["n_B"], "benchmark_n_B": self.config["benchmark_n_B"]},
+                            protocols.get("defaults", {}))
+            per_dataset = protocols.get("datasets", {}).get(dataset, {})
+            for key in ("all", entry["protocol"]):
+                section = merge(section, per_dataset.get(key, {}))
+            section = merge(section, entry.get("settings", {}))
+            if section["benchmark_n_B"] not in section["n_B"]:
+                section["n_B"] = sorted(set(section["n_B"]) | {section["benchmark_n_B"]})
+            return section
+        settings = merge(self.config["baseline_settings"], entry.get("settings", {}))
+        epochs = settings.get("epochs")
+        if isinstance(epochs, Mapping):
+            chosen = epochs.get(dataset, epochs.get("default"))
+            if isinstance(chosen, Mapping):
+                chosen = chosen.get(entry["baseline"], chosen.get("default"))
+            if chosen is None:
+                raise PlanError(f"config key baseline_settings.epochs has no entry for dataset {dataset!r} "
+                                f"and baseline {entry['baseline']!r} (and no 'default')")
+            settings["epochs"] = int(chosen)
+        return settings
+
+    def settings_json(self, dataset: str, method: str) -> str:
+        """The settings of `method_settings` as one JSON line (a Snakemake param: a change re-runs)."""
+        settings = self.method_settings(dataset, method)
+        if self.kind(method) == "protocol":
+            settings = {"defaults": settings}
+        return json.dumps(settings, sort_keys=True)
+
+    def settings_file(self, dataset: str, method: str) -> str:
+        return f"{self.root}/{dataset}/{method}/settings.yaml"
+
+    def tuned(self, dataset: str, method: str) -> bool:
+        return self.config["tuning"]["enabled"] and method in self.config["tuning"]["methods"]
+
+    def tuning_dir(self, dataset: str, method: str) -> str:
+        return f"{self.root}/{dataset}/{method}/tuning"
+
+    def benchmark_n_B(self, dataset: str, method: str) -> int:
+        return int(self.method_settings(dataset, method)["benchmark_n_B"])
+
+    # -- the grid ----------------------------------------------------------------------------
+    def variants_of(self, method: str) -> list[str]:
+        """The variants a method runs in: its own configuration, the configured ablations and,
+        for a baseline, its budget curve."""
+        found = [BASE_VARIANT]
+        found += [v for v, names in self.config["variants"].items() if method in names]
+        if self.kind(method) == "baseline" and self.config["budgets_s"]:
+            found.append("budgets")
+        return found
+
+    def trials_of(self, variant: str) -> int:
+        return int(self.config["variant_trials"].get(variant, self.config["trials"]))
+
+    def seed(self, trial: int) -> int:
+        return int(self.config["seed"]) + int(trial)
+
+    def model_stems(self, dataset: str, method: str, variant: str) -> tuple[str, ...]:
+        if self.kind(method) == "protocol":
+            settings = self.method_settings(dataset, method)
+            sweep = settings["n_B"] if variant == BASE_VARIANT else [settings["benchmark_n_B"]]
+            return tuple(f"model_nB{int(n)}" for n in sorted(set(int(n) for n in sweep)))
+        if variant == BASE_VARIANT:
+            return ("model", "one_epoch")
+        if variant == "budgets":
+            return tuple(f"budget_{budget_label(b)}s" for b in sorted(self.config["budgets_s"]))
+        return ("model",)
+
+    def folder(self, dataset: str, method: str, variant: str, trial: int | str) -> str:
+        """The training folder; `trial` may be a pattern such as "{trial}" (the rules' wildcard)."""
+        return f"{self.root}/{dataset}/{method}/{variant}/trial{trial}"
+
+    def training_run(self, dataset: str, method: str, variant: str, trial: int | str) -> TrainingRun:
+        if method not in self.methods:
+            raise PlanError(f"no method {method!r} in the config's methods table")
+        if variant not in self.variants_of(method):
+            raise PlanError(f"method {method!r} has no variant {variant!r} ({', '.join(self.variants_of(method))})")
+        trial = int(trial)
+        return TrainingRun(dataset, method, variant, trial, self.seed(trial), self.kind(method),
+                           self.model_stems(dataset, method, variant), self.folder(dataset, method, variant, trial))
+
+    @cached_property
+    def training_runs(self) -> list[TrainingRun]:
+        """Every training folder of the run, in table order (dataset, method, variant, trial)."""
+        return [self.training_run(dataset, method, variant, trial)
+                for dataset in self.targets for method in self.methods
+                for variant in self.variants_of(method) for trial in range(self.trials_of(variant))]
+
+    @property
+    def needs_random_init(self) -> bool:
+        return bool(self.config["variants"].get("random_init"))
+
+    # -- tidy tables and the report ------------------------------------------------------------
+    @property
+    def results_csv(self) -> str:
+        return f"{self.root}/results.csv"
+
+    @property
+    def timings_csv(self) -> str:
+        return f"{self.root}/timings.csv"
+
+    @property
+    def methods_yaml(self) -> str:
+        return f"{self.root}/methods.yaml"
+
+    def metrics_files(self) -> list[str]:
+        return [path for run in self.training_runs for path in run.metrics_files()]
+
+    def timing_files(self) -> list[str]:
+        return [run.timing_file for run in self.training_runs]
+
+    def report_methods(self) -> dict[str, Any]:
+        """What the report needs of the config: methods in table order with label, colour and
+        role, the variants, the trial counts (written to methods.yaml by the DAG)."""
+        methods = []
+        for name, entry in self.methods.items():
+            row = {"name": name, "label": entry.get("label", name), "color": entry.get("color"),
+                   "kind": self.kind(name)}
+            if row["kind"] == "protocol":
+                row.update(protocol=entry["protocol"], head=self.head(name),
+                           benchmark_n_B={d: self.benchmark_n_B(d, name) for d in self.targets})
+            else:
+                row.update(baseline=entry["baseline"])
+            methods.append(row)
+        return {"methods": methods, "variants": {k: list(v) for k, v in self.config["variants"].items()},
+                "trials": int(self.config["trials"]),
+                "variant_trials": dict(self.config["variant_trials"]), "datasets": self.targets}
+
+    def report_files(self) -> list[str]:
+        """The report's files the DAG declares: report.md, the claims and one trade-off figure per dataset."""
+        return ([f"{self.figures}/report.md", f"{self.figures}/claims.csv"]
+                + [f"{self.figures}/figures/tradeoff_{d}.png" for d in self.targets])
+
+    def all_targets(self) -> list[str]:
+        return self.report_files()
+
+
+def format_float_list(values: Iterable[float]) -> str:
+    """`1,2.5,10` for a CLI list option."""
+    return ",".join(f"{float(v):g}" if not float(v).is_integer() or math.isinf(v) else str(int(v))
+                    for v in values)

@@ -1,0 +1,81 @@
+# Prediction and evaluation, one job per training folder each, then the tidy tables.
+#   predict_models        every model of the folder in one process: the frozen network loaded
+#                         once, its trunk computed once per test image for the models it shares
+#   evaluate_predictions  every prediction of the folder against the test ground truth (no torch)
+#   tabulate_results      every metrics file and timing CSV -> results.csv, timings.csv
+
+for _run in PLAN.training_runs:
+    if _run.trial != 0:
+        continue
+    _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
+    _tag = f"{_run.dataset}_{_run.method}_{_run.variant}"
+
+    rule:
+        name:
+            f"predict_models_{_tag}"
+        input:
+            models=[f"{_folder}/models/{stem}.pt" for stem in _run.models],
+            index=f"{_folder}/models/models.json",
+            test=split_file(_run.dataset, "test"),
+        output:
+            [f"{_folder}/predictions/{stem}.json" for stem in _run.models],
+        params:
+            dataset=_run.dataset,
+            root=PLAN.dataset_root(_run.dataset),
+            out=f"{_folder}/predictions",
+        log:
+            f"{R}/logs/predict_models/{_tag}_trial{{trial}}.log",
+        benchmark:
+            f"{R}/benchmarks/predict_models/{_tag}_trial{{trial}}.tsv"
+        threads: THREADS["predict"]
+        resources:
+            mem_mb=minutes(4000, 16000),
+            runtime=minutes(10, 120),
+            gpu=GPU,
+        shell:
+            "fastsegm -q predict --models {input.index} --dataset {params.dataset} --root {params.root}"
+            " --split {input.test} --out-dir {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"
+
+    rule:
+        name:
+            f"evaluate_predictions_{_tag}"
+        input:
+            predictions=[f"{_folder}/predictions/{stem}.json" for stem in _run.models],
+            index=f"{_folder}/models/models.json",
+            gt=PLAN.test_gt(_run.dataset),
+        output:
+            [f"{_folder}/metrics/{stem}.json" for stem in _run.models],
+        params:
+            pred=f"{_folder}/predictions",
+            out=f"{_folder}/metrics",
+        log:
+            f"{R}/logs/evaluate_predictions/{_tag}_trial{{trial}}.log",
+        benchmark:
+            f"{R}/benchmarks/evaluate_predictions/{_tag}_trial{{trial}}.tsv"
+        threads: 1
+        resources:
+            mem_mb=minutes(2000, 16000),
+            runtime=minutes(10, 120),
+        shell:
+            "fastsegm -q evaluate --gt {input.gt} --models {input.index} --pred-dir {params.pred}"
+            " --out-dir {params.out} > {log} 2>&1"
+
+
+rule tabulate_results:
+    input:
+        metrics=PLAN.metrics_files(),
+        timings=PLAN.timing_files(),
+    output:
+        results=PLAN.results_csv,
+        timings=PLAN.timings_csv,
+    log:
+        f"{R}/logs/tabulate_results.log",
+    benchmark:
+        f"{R}/benchmarks/tabulate_results.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    shell:
+        "fastsegm -q tabulate --metrics {input.metrics} --timings {input.timings}"
+        " --results-csv {output.results} --timings-csv {output.timings} > {log} 2>&1"

@@ -1,0 +1,61 @@
+# The report: what it needs of the config (methods.yaml), the run's provenance, and the rendering.
+# Rendering reads only the tidy tables, so changing a label or a colour re-runs this stage alone.
+
+
+rule write_report_methods:
+    output:
+        PLAN.methods_yaml,
+    params:
+        methods=json.dumps(PLAN.report_methods(), sort_keys=True),
+    log:
+        f"{R}/logs/write_report_methods.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=2,
+    shell:
+        "fastsegm -q write-settings --json {params.methods:q} --out {output} > {log} 2>&1"
+
+
+rule write_provenance:
+    input:
+        PLAN.feature_model,
+    output:
+        PLAN.provenance,
+    params:
+        config=json.dumps(SETTINGS, sort_keys=True),
+    log:
+        f"{R}/logs/write_provenance.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "fastsegm -q provenance --config-json {params.config:q} --seed " + str(SETTINGS["seed"]) +
+        " " + DEVICE + " --out {output} > {log} 2>&1"
+
+
+rule render_report:
+    input:
+        results=PLAN.results_csv,
+        timings=PLAN.timings_csv,
+        methods=PLAN.methods_yaml,
+        provenance=PLAN.provenance,
+    output:
+        report(f"{FIG}/report.md", caption="../report/report.rst", category="Report"),
+        f"{FIG}/claims.csv",
+        [report(f"{FIG}/figures/tradeoff_{d}.png", caption="../report/tradeoff.rst", category="Trade-off",
+                labels={"dataset": d}) for d in PLAN.targets],
+    params:
+        out=FIG,
+    log:
+        f"{R}/logs/render_report.log",
+    benchmark:
+        f"{R}/benchmarks/render_report.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    shell:
+        "fastsegm -q report --results-csv {input.results} --timings-csv {input.timings}"
+        " --methods {input.methods} --provenance {input.provenance} --out {params.out} > {log} 2>&1"
