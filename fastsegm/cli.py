@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "fastsegm.predict_commands",
     "fastsegm.evaluation.commands",
     "fastsegm.reporting.commands",
+    "fastsegm.workflow_commands",
 )
 
 

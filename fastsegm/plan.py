@@ -369,6 +369,10 @@ class Plan:
         return f"{self.root}/timings.csv"
 
     @property
+    def per_class_csv(self) -> str:
+        return f"{self.root}/per_class.csv"
+
+    @property
     def methods_yaml(self) -> str:
         return f"{self.root}/methods.yaml"
 
@@ -392,8 +396,7 @@ class Plan:
                 row.update(baseline=entry["baseline"])
             methods.append(row)
         return {"methods": methods, "variants": {k: list(v) for k, v in self.config["variants"].items()},
-                "trials": int(self.config["trials"]),
-                "variant_trials": dict(self.config["variant_trials"]), "datasets": self.targets}
+                "trials": int(self.config["trials"])}
 
     def report_files(self) -> list[str]:
         """The report's files the DAG declares: report.md, the claims and one trade-off figure per dataset."""

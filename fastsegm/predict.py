@@ -9,6 +9,11 @@ One entry point for both kinds of trained model, keyed on the model file's `kind
   `fastsegm.heads.OnlinePredictor` predicts (On-line RPN unless the metadata says otherwise).
 image_id = the 1-based line number of the image in the split file; every listed image is read
 (train=False), so the ids match `fastsegm export-gt` of the same split.
+
+`predict_index` predicts every model of a training folder's models.json (fastsegm.model_index) in
+one process: kernel heads on the same pre-trained network share it (loaded once; the backbone maps
+and the pre-trained RPN's proposals computed once per batch, `SharedTrunkPredictor`), fine-tuned
+models are predicted one after another. Each model's records are those `predict_split` writes.
 """
 
 from __future__ import annotations
@@ -75,6 +80,13 @@ def _uses_online_rpn(modules: Any) -> bool:
     return modules.rpn is not None
 
 
+def _online_predictor(modules: Any, network: tuple[Any, Any]) -> Any:
+    from fastsegm.heads import OnlinePredictor
+
+    model, taps = network
+    return OnlinePredictor(model, taps, modules, use_online_rpn=_uses_online_rpn(modules))
+
+
 def load_predictor(model_path: str | os.PathLike, device: torch.device,
                    pretrained: str | os.PathLike | None = None) -> tuple[Any, str]:
     """(predictor with `.predict(images)`, kind) for a "finetuned" or "kernel_heads" model file."""
@@ -88,12 +100,12 @@ def load_predictor(model_path: str | os.PathLike, device: torch.device,
         model, _taps, _metadata = load_finetuned(path)
         return FinetunedPredictor(model.to(device)), kind
     if kind == "kernel_heads":
-        from fastsegm.heads import OnlinePredictor, load_online_modules
+        from fastsegm.heads import load_online_modules
         from fastsegm.models import load_pretrained
 
         modules = load_online_modules(path, require=("detection",))
         model, taps, _metadata = load_pretrained(_pretrained_of(modules.metadata or {}, path, pretrained))
-        return OnlinePredictor(model.to(device), taps, modules, use_online_rpn=_uses_online_rpn(modules)), kind
+        return _online_predictor(modules, (model.to(device), taps)), kind
     raise ValueError(f"{path}: a {kind!r} model file cannot predict; expected 'finetuned' or 'kernel_heads'")
 
 
@@ -112,8 +124,7 @@ def predict_split(model_path: str | os.PathLike, dataset: Any, root: str | os.Pa
     from fastsegm.baselines.validation import predict_records
     from fastsegm.data import open_split, write_predictions
 
-    device = torch.device(device) if device is not None else torch.device(
-        "cuda" if torch.cuda.is_available() else "cpu")
+    device = _device_of(device)
     split = open_split(dataset, root, split_file, train=False, progress=progress)
     predictor, kind = load_predictor(model_path, device, pretrained)
     records = predict_records(predictor, split, device, batch_size, progress,
@@ -122,3 +133,98 @@ def predict_split(model_path: str | os.PathLike, dataset: Any, root: str | os.Pa
     log.info("%s: %d detections on %d images (%s model %s)", out_json, len(records), len(split), kind,
              model_path)
     return {"kind": kind, "images": len(split), "detections": len(records)}
+
+
+def _device_of(device: str | torch.device | None) -> torch.device:
+    return torch.device(device) if device is not None else torch.device(
+        "cuda" if torch.cuda.is_available() else "cpu")
+
+
+def _shared_records(shared: Any, split: Any, device: torch.device, batch_size: int, progress: bool,
+                    desc: str) -> list[list[dict[str, Any]]]:
+    """COCO results records of each predictor of a SharedTrunkPredictor, batched as
+    `fastsegm.baselines.validation.predict_records` batches (so the records are the same)."""
+    from tqdm import tqdm
+
+    from fastsegm.data.coco_writers import prediction_records
+
+    records: list[list[dict[str, Any]]] = [[] for _ in shared.predictors]
+    with tqdm(total=len(split), desc=desc, unit="img", disable=not progress, leave=False) as bar:
+        for start in range(0, len(split), batch_size):
+            samples = [split[i] for i in range(start, min(start + batch_size, len(split)))]
+            images = [sample.to_torchvision()[0].to(device) for sample in samples]
+            for model_records, outputs in zip(records, shared.predict(images)):
+                for sample, output in zip(samples, outputs):
+                    model_records.extend(prediction_records(sample.image_id, output["boxes"], output["scores"],
+                                                            output["labels"], output["masks"]))
+            bar.update(len(samples))
+    return records
+
+
+def _kernel_heads_groups(entries: list[dict[str, Any]], pretrained: Any) -> dict[Path, list[tuple[dict, Any]]]:
+    """Kernel-heads entries with their loaded modules, grouped by the network they sit on."""
+    from fastsegm.heads import load_online_modules
+
+    groups: dict[Path, list[tuple[dict, Any]]] = {}
+    for entry in entries:
+        modules = load_online_modules(entry["path"], require=("detection",))
+        network = _pretrained_of(modules.metadata or {}, Path(entry["path"]), pretrained)
+        if not network.is_file():
+            raise FileNotFoundError(f"{entry['path']}: its pre-trained model file {network} does not exist")
+        groups.setdefault(network.resolve(), []).append((entry, modules))
+    return groups
+
+
+def predict_index(index_path: str | os.PathLike, dataset: Any, root: str | os.PathLike,
+                  split_file: str | os.PathLike, out_dir: str | os.PathLike,
+                  device: str | torch.device | None = None, progress: bool = True,
+                  pretrained: str | os.PathLike | None = None, batch_size: int = 1) -> dict[str, Any]:
+    """Predict every model of a models.json on a split; write OUT_DIR/{name}.json (atomically).
+
+    index_path: a training folder's models.json. dataset / root / split_file / device /
+    pretrained / batch_size: as for `predict_split` (pretrained applies to every kernel-heads
+    model). Each file holds the records `predict_split` writes for that model alone.
+    Returns {name: {"kind", "images", "detections", "out"}} in index order. Raises
+    FileNotFoundError / ValueError naming the file for a bad index, model, split or dataset, and
+    ValueError when a listed model's file is not of the kind the index says.
+    """
+    from fastsegm.baselines.inference import FinetunedPredictor
+    from fastsegm.baselines.validation import predict_records
+    from fastsegm.data import open_split, write_predictions
+    from fastsegm.heads.inference import SharedTrunkPredictor
+    from fastsegm.model_index import read_models_index
+    from fastsegm.models import load_pretrained
+
+    entries = read_models_index(index_path)
+    device = _device_of(device)
+    out_dir = Path(out_dir)
+    split = open_split(dataset, root, split_file, train=False, progress=progress)
+    summary: dict[str, Any] = {}
+
+    def finish(entry: dict[str, Any], records: list[dict[str, Any]]) -> None:
+        out = out_dir / f"{entry['name']}.json"
+        write_predictions(out, records)
+        summary[entry["name"]] = {"kind": entry["model_kind"], "images": len(split),
+                                  "detections": len(records), "out": str(out)}
+        log.info("%s: %d detections on %d images (%s model %s)", out, len(records), len(split),
+                 entry["model_kind"], entry["path"])
+
+    groups = _kernel_heads_groups([e for e in entries if e["model_kind"] == "kernel_heads"], pretrained)
+    for network_path, members in groups.items():
+        model, taps, _metadata = load_pretrained(network_path)
+        network = (model.to(device), taps)
+        shared = SharedTrunkPredictor([_online_predictor(modules, network) for _, modules in members])
+        all_records = _shared_records(shared, split, device, batch_size, progress,
+                                      desc=f"predict {len(members)} models, {Path(split_file).name}")
+        for (entry, _modules), records in zip(members, all_records):
+            finish(entry, records)
+        del network, shared, model
+    for entry in entries:
+        if entry["model_kind"] != "finetuned":
+            continue
+        model, _taps, _metadata = load_finetuned(entry["path"])
+        records = predict_records(FinetunedPredictor(model.to(device)), split, device, batch_size, progress,
+                                  desc=f"predict {entry['name']}, {Path(split_file).name}")
+        finish(entry, records)
+        del model
+    return {name: summary[name] for name in (e["name"] for e in entries)}

@@ -11,12 +11,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run a 'finetuned' (Mask R-CNN baseline) or 'kernel_heads' (Ours, Serial, O-OS) "
                     "model file on every image of a split list and write COCO results JSON (boxes "
                     "[x, y, w, h], scores, RLE masks; image_id = 1-based split line) for "
-                    "`fastsegm evaluate`.")
-    parser.add_argument("--model", required=True, help="model file (fastsegm finetune / fastsegm train)")
+                    "`fastsegm evaluate`. With --models DIR/models.json, every model of a training "
+                    "folder in one process (kernel heads on one network share its backbone pass) -> "
+                    "OUT_DIR/{name}.json, the same records as one --model call per model.")
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--model", help="model file (fastsegm finetune / fastsegm train); writes --out")
+    which.add_argument("--models", metavar="MODELS_JSON",
+                       help="a training folder's models.json (fastsegm train / finetune); writes --out-dir")
     parser.add_argument("--dataset", required=True, help="manifest name (e.g. synth_ycbv) or path")
     parser.add_argument("--root", required=True, help="dataset folder")
     parser.add_argument("--split", required=True, help="split list file (e.g. test.txt)")
-    parser.add_argument("--out", required=True, help="predictions JSON to write (atomically)")
+    parser.add_argument("--out", help="with --model: the predictions JSON to write (atomically)")
+    parser.add_argument("--out-dir", help="with --models: the folder of the predictions, {name}.json per model")
     parser.add_argument("--pretrained", help="kernel heads only: the pre-trained model file they sit on, "
                                              "when their metadata does not name it")
     parser.add_argument("--batch-size", type=int, default=1, help="images per forward pass (default 1)")
@@ -28,14 +34,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_predict(args: argparse.Namespace) -> int:
     import json
 
-    import torch
+    from fastsegm.determinism import configure_torch
+    from fastsegm.predict import predict_index, predict_split
 
-    from fastsegm.predict import predict_split
-
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    configure_torch(args.threads)
     if args.batch_size < 1:
         raise ValueError(f"--batch-size must be >= 1, got {args.batch_size}")
+    if args.models is not None:
+        if args.out_dir is None or args.out is not None:
+            raise ValueError("--models writes one file per model: give --out-dir (not --out)")
+        summary = predict_index(args.models, args.dataset, args.root, args.split, args.out_dir,
+                                device=args.device, progress=not getattr(args, "quiet", False),
+                                pretrained=args.pretrained, batch_size=args.batch_size)
+        print(json.dumps(summary))
+        return 0
+    if args.out is None or args.out_dir is not None:
+        raise ValueError("--model writes one file: give --out (not --out-dir)")
     summary = predict_split(args.model, args.dataset, args.root, args.split, args.out,
                             device=args.device, progress=not getattr(args, "quiet", False),
                             pretrained=args.pretrained, batch_size=args.batch_size)

@@ -24,8 +24,11 @@ TRACKED_LIBRARIES = ("torch", "torchvision", "numpy", "scipy", "pycocotools", "s
 class RunMeta:
     """Identity of one measured configuration (DESIGN.md `meta`); None where not applicable.
 
-    run: scale name (micro / tiny / paper); dataset: manifest name; method: protocol or baseline
-    name (e.g. "ours", "serial", "o-os", "full"); variant: free label (e.g. "no-stage2-shuffle");
+    run: scale name (micro / tiny / paper); dataset: manifest name; method: the method's name in
+    the workflow's methods table (by default the protocol or baseline name, e.g. "ours",
+    "ours_serial", "oos", "full"); head: the registered classifier head of a kernel-head method
+    (e.g. "falkon", "ridge"), None for the Mask R-CNN baselines; variant: free label (e.g.
+    "no_shuffle");
     trial: 0-based trial index; seed: the trial's seed; n_B: Minibootstrap batches;
     budget_s: baseline time budget in seconds; shuffle: image / negative shuffling on or off.
     """
@@ -33,6 +36,7 @@ class RunMeta:
     run: str | None = None
     dataset: str | None = None
     method: str | None = None
+    head: str | None = None
     variant: str | None = None
     trial: int | None = None
     seed: int | None = None
@@ -40,13 +44,15 @@ class RunMeta:
     budget_s: float | None = None
     shuffle: bool | None = None
 
-    FIELDS = ("run", "dataset", "method", "variant", "trial", "seed", "n_B", "budget_s", "shuffle")
+    FIELDS = ("run", "dataset", "method", "head", "variant", "trial", "seed", "n_B", "budget_s", "shuffle")
 
     def to_dict(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in self.FIELDS}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "RunMeta":
+        """A RunMeta of a subset of FIELDS (missing ones are None: files written before a field
+        existed, e.g. `head`, still load). Raises ValueError naming unknown fields."""
         unknown = set(data) - set(cls.FIELDS)
         if unknown:
             raise ValueError(f"unknown meta fields {sorted(unknown)}; expected a subset of {cls.FIELDS}")

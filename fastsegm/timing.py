@@ -3,7 +3,8 @@
 A `PhaseTimer` measures named phases (extraction, rpn, detection, segmentation, finetune, ...)
 with `time.perf_counter`, synchronising CUDA before each clock read so GPU work is counted where
 it happens. Rows follow the timing CSV contract of DESIGN.md:
-run, dataset, method, variant, trial, seed, n_B, budget_s, shuffle, phase, seconds, n_images, device.
+run, dataset, method, head, variant, trial, seed, n_B, budget_s, shuffle, phase, seconds, n_images,
+device. Files written before the `head` column existed are still read (their head is empty).
 Evaluation is never timed: keep it outside every `phase` block.
 """
 
@@ -20,6 +21,8 @@ from fastsegm.atomic import atomic_open
 from fastsegm.provenance import RunMeta
 
 TIMING_COLUMNS = RunMeta.FIELDS + ("phase", "seconds", "n_images", "device")
+#: Columns added since the first timing CSVs: a header lacking only these is read, the cells empty.
+ADDED_COLUMNS = ("head",)
 
 
 def _synchronize(device: Any) -> None:
@@ -97,10 +100,18 @@ def write_timing_csv(path: str | os.PathLike, rows: Iterable[dict[str, Any]]) ->
 
 
 def read_timing_csv(path: str | os.PathLike) -> list[dict[str, str]]:
-    """Read a timing CSV back, checking its header names the contract's columns."""
+    """Read a timing CSV back: one dict per row, keyed by every TIMING_COLUMNS name.
+
+    A header must be exactly TIMING_COLUMNS, or TIMING_COLUMNS less ADDED_COLUMNS (an older file:
+    those cells come back empty, i.e. null). Raises ValueError naming the file otherwise.
+    """
     path = Path(path)
+    legacy = tuple(c for c in TIMING_COLUMNS if c not in ADDED_COLUMNS)
     with open(path, newline="", encoding="utf-8") as handle:
         reader = csv.DictReader(handle)
-        if tuple(reader.fieldnames or ()) != TIMING_COLUMNS:
-            raise ValueError(f"{path}: timing CSV header {reader.fieldnames} != {list(TIMING_COLUMNS)}")
-        return list(reader)
+        header = tuple(reader.fieldnames or ())
+        if header == TIMING_COLUMNS:
+            return list(reader)
+        if header == legacy:
+            return [{k: row.get(k, "") for k in TIMING_COLUMNS} for row in reader]
+        raise ValueError(f"{path}: timing CSV header {list(header)} != {list(TIMING_COLUMNS)}")

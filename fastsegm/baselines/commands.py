@@ -22,8 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Fine-tune a pre-trained preset on a TARGET-TASK split as one of the paper's "
                     "Mask R-CNN baselines (SPEC.md s7). Writes OUT/model.pt (the epoch with the best "
                     "validation mAP50 segm, or the last budget's model), OUT/budget_{b}s.pt per time "
-                    "budget, optionally OUT/one_epoch.pt, OUT/epochs.csv, OUT/timing.csv and RunMeta "
-                    "JSON files beside the models; OUT/checkpoint.pt while it runs (resumed when present).")
+                    "budget, optionally OUT/one_epoch.pt, OUT/epochs.csv, OUT/timing.csv, RunMeta "
+                    "JSON files beside the models and, last, OUT/models.json (the index `fastsegm predict "
+                    "--models` reads); OUT/checkpoint.pt while it runs (resumed when present).")
     parser.add_argument("--baseline", required=True, choices=("full", "output_layers", "store_features"))
     parser.add_argument("--model", required=True, help="pre-trained model file (fastsegm pretrain)")
     parser.add_argument("--dataset", required=True, help="TARGET-TASK manifest name or path")
@@ -46,6 +47,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--trial", type=int, default=0, help="0-based trial index (default 0)")
     parser.add_argument("--run", help="run name recorded in the metadata (e.g. tiny)")
     parser.add_argument("--variant", help="RunMeta variant label (e.g. one_epoch for the ablation)")
+    parser.add_argument("--method", metavar="NAME",
+                        help="RunMeta.method: the method's name in the workflow's methods table "
+                             "(default: the baseline's name)")
     parser.add_argument("--store-dir", help="store_features: keep the maps in this folder, not in memory")
     parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
     parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
@@ -57,18 +61,16 @@ def run_finetune(args: argparse.Namespace) -> int:
     import json
     import logging
 
-    import torch
-
     from fastsegm.baselines.finetune import finetune
     from fastsegm.baselines.schedule import read_config_file, resolve_config
     from fastsegm.baselines.validation import SplitValidator
     from fastsegm.data import load_manifest, open_split
+    from fastsegm.determinism import configure_torch
     from fastsegm.provenance import RunMeta
 
-    if args.threads:
-        torch.set_num_threads(args.threads)
     if args.trial < 0:
         raise ValueError(f"--trial must be >= 0, got {args.trial}")
+    configure_torch(args.threads, args.seed if args.seed is not None else args.trial)
     manifest = load_manifest(args.dataset)
     values = read_config_file(args.config) if args.config else {}
     config, _extras = resolve_config(values, manifest.name, args.baseline, args.config or "finetune flags",
@@ -86,7 +88,8 @@ def run_finetune(args: argparse.Namespace) -> int:
                       validator=validator, config=config, budgets=args.time_budget,
                       shuffle=not args.no_shuffle, seed=seed, meta=meta, classes=manifest.classes,
                       resume=not args.no_resume, progress=progress, device=args.device,
-                      store_directory=args.store_dir, one_epoch_snapshot=args.one_epoch_snapshot)
+                      store_directory=args.store_dir, one_epoch_snapshot=args.one_epoch_snapshot,
+                      method=args.method)
     print(json.dumps({"model": str(result.model_path), "epoch": result.selected_epoch,
                       "train_seconds": round(result.train_seconds, 3),
                       "store_seconds": None if result.state.store_seconds is None

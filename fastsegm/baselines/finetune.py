@@ -88,7 +88,7 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
              classes: Mapping[int, str] | None = None, resume: bool = True, progress: bool = True,
              device: str | torch.device | None = None,
              store_directory: str | os.PathLike | None = None,
-             one_epoch_snapshot: bool = False) -> FinetuneResult:
+             one_epoch_snapshot: bool = False, method: str | None = None) -> FinetuneResult:
     """Fine-tune a pre-trained preset on a TARGET-TASK with one of the baselines.
 
     baseline: "full", "output_layers" or "store_features" (fastsegm.baselines.freezing).
@@ -96,13 +96,15 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
     order); num_classes: TARGET classes + background. validator: model -> mAPs (percent), e.g.
     SplitValidator(val split); without it the last epoch is kept. budgets: seconds of training
     clock; when given, no epoch selection and training stops at the last one. shuffle: False =
-    stream order. meta: RunMeta of the run (method, seed, shuffle, budget_s are set here).
+    stream order. meta: RunMeta of the run (method, head, seed, shuffle, budget_s are set here).
+    method: RunMeta.method, the method's name in the workflow's methods table (default: `baseline`).
     resume: continue from OUT/checkpoint.pt. store_directory: store_features' maps on disk.
     one_epoch_snapshot: also save the model after the first epoch as OUT/one_epoch.pt, RunMeta
     variant "one_epoch": the shuffling ablation's 1-epoch run is exactly this prefix of the run
     (same seed, order and warm-up), so it needs no training of its own.
-    Writes the files of fastsegm.baselines.outputs. Raises ValueError for bad settings or data
-    (naming them), FileNotFoundError for a missing model file.
+    Writes the files of fastsegm.baselines.outputs, OUT/models.json last (removed first, so a
+    run that stops leaves none). Raises ValueError for bad settings or data (naming them),
+    FileNotFoundError for a missing model file.
     """
     from tqdm import tqdm
 
@@ -117,7 +119,9 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
     device = _device(device)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    meta = (meta or RunMeta()).replace(method=baseline, seed=int(seed), shuffle=bool(shuffle), budget_s=None)
+    outputs.index_path(out_dir).unlink(missing_ok=True)  # an index says the run's models are complete
+    meta = (meta or RunMeta()).replace(method=method or baseline, head=None, seed=int(seed),
+                                       shuffle=bool(shuffle), budget_s=None)
 
     model, taps, record = build_target_model(pretrained_path, num_classes, seed)
     trainable = configure_trainable(model, taps, baseline, seed)
@@ -273,4 +277,8 @@ def _write_outputs(out_dir: Path, model, state: RunState, best, budgets: list[fl
         "train_seconds_total": state.train_seconds, "epochs": state.epoch_rows,
         "selection_metric": SELECTION_METRIC if state.best_epoch is not None else None})
     (out_dir / CHECKPOINT_NAME).unlink(missing_ok=True)
+    one_epoch = (outputs.one_epoch_model_path(out_dir), meta.replace(variant=outputs.ONE_EPOCH_VARIANT)) \
+        if state.one_epoch is not None else None
+    outputs.write_index(out_dir, (model_path, model_meta), one_epoch,
+                        [(budget_paths[b], meta.replace(budget_s=b)) for b in budgets])
     return FinetuneResult(model_path, budget_paths, selected, seconds, state, step_losses, trainable)

@@ -7,6 +7,8 @@ OUT/one_epoch.pt        optional: the model after the first epoch, RunMeta varia
 OUT/epochs.csv          per completed epoch: iteration, train seconds, mean loss, validation mAPs
 OUT/timing.csv          timing rows (phases `finetune`, `store_features`) for the selected model
                         for every budget and for the one-epoch snapshot
+OUT/models.json         written last: the index of the models above (fastsegm.model_index), named
+                        `model`, `one_epoch`, `budget_{b}s` by their file stems
 """
 
 from __future__ import annotations
@@ -14,11 +16,12 @@ from __future__ import annotations
 import csv
 import os
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 from torch import nn
 
 from fastsegm.atomic import atomic_open, write_json
+from fastsegm.model_index import index_path, model_entry, write_models_index
 from fastsegm.models.model_file import MODEL_PREFIX, save_model_file
 from fastsegm.provenance import RunMeta
 from fastsegm.timing import timing_row
@@ -89,3 +92,12 @@ def timing_rows(meta: RunMeta, finetune_seconds: float, images: int, store_secon
         rows.append(timing_row(meta, "store_features", store_seconds, store_images, device))
     rows.append(timing_row(meta, "finetune", finetune_seconds, images, device))
     return rows
+
+
+def write_index(out_dir: str | os.PathLike, selected: tuple[Path, RunMeta],
+                one_epoch: tuple[Path, RunMeta] | None,
+                budgets: Sequence[tuple[Path, RunMeta]]) -> Path:
+    """OUT/models.json of a finished run: the selected model, the one-epoch snapshot (when saved),
+    then each budget's model, each with its RunMeta. Returns the index path."""
+    models = [selected, *([one_epoch] if one_epoch is not None else []), *budgets]
+    return write_models_index(out_dir, [model_entry(out_dir, path, "finetuned", meta) for path, meta in models])

@@ -1,4 +1,9 @@
-"""`fastsegm evaluate`: score a COCO results file against COCO ground truth, write METRICS.json."""
+"""`fastsegm evaluate`: score COCO results against COCO ground truth, write METRICS.json.
+
+Two modes: one file (`--pred PRED.json --out METRICS.json [--meta-json FILE]`), or every model of a
+training folder (`--models models.json --pred-dir DIR --out-dir DIR`: metrics/{name}.json per model,
+meta from the index, ground truth read once; see `fastsegm.evaluation.folder`).
+"""
 
 from __future__ import annotations
 
@@ -12,20 +17,26 @@ _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "evaluate", help="VOC07 mAP50/70 (boxes, masks) + COCO AP cross-check -> METRICS.json",
+        "evaluate", help="VOC07 mAP50/70 (boxes, masks) + COCO AP cross-check -> METRICS.json (one file or a folder)",
         description="Score COCO results (bbox, score, segmentation RLE) against COCO instances "
                     "ground truth: PASCAL VOC 2007 11-point mAP at IoU 0.5 and 0.7 for boxes and "
                     "masks, per class, and pycocotools' COCO AP at the same thresholds.")
     parser.add_argument("--gt", required=True, help="ground truth, COCO instances JSON")
-    parser.add_argument("--pred", required=True, help="predictions, COCO results JSON")
-    parser.add_argument("--out", required=True, help="METRICS.json to write (atomically)")
+    parser.add_argument("--pred", help="predictions, COCO results JSON (one-file mode)")
+    parser.add_argument("--out", help="METRICS.json to write (atomically; one-file mode)")
+    parser.add_argument("--models", metavar="MODELS_JSON",
+                        help="folder mode: a training folder's models/models.json; scores "
+                             "PRED_DIR/{name}.json of each model it lists into OUT_DIR/{name}.json, "
+                             "with the model's meta from the index")
+    parser.add_argument("--pred-dir", help="folder mode: the folder of the predictions")
+    parser.add_argument("--out-dir", help="folder mode: the folder of the metrics files to write")
     parser.add_argument("--box-convention", default="continuous",
                         choices=("continuous", "voc", "authors"),
                         help="box IoU convention: continuous (default), voc (+1 pixel on x2, y2 "
                              "once) or authors (+1 twice, as the authors' evaluator)")
     parser.add_argument("--meta-json", metavar="FILE",
-                        help="JSON object of RunMeta fields (run, dataset, method, variant, trial, "
-                             "seed, n_B, budget_s, shuffle) to store as `meta`")
+                        help="JSON object of RunMeta fields (run, dataset, method, head, variant, "
+                             "trial, seed, n_B, budget_s, shuffle) to store as `meta`")
     parser.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE",
                         help="one RunMeta field (repeatable; overrides --meta-json); 'null' = unknown")
     parser.add_argument("--no-coco", action="store_true",
@@ -33,7 +44,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run_evaluate)
 
 
+def _check_mode(args: argparse.Namespace) -> bool:
+    """True for folder mode; raises ValueError when the options mix or miss a mode's arguments."""
+    one_file = {"--pred": args.pred, "--out": args.out}
+    folder = {"--models": args.models, "--pred-dir": args.pred_dir, "--out-dir": args.out_dir}
+    if any(folder.values()):
+        if any(one_file.values()) or args.meta_json or args.meta:
+            raise ValueError("--models/--pred-dir/--out-dir (folder mode, meta from the index) do not mix "
+                             "with --pred/--out/--meta-json/--meta (one-file mode)")
+        absent = [k for k, v in folder.items() if not v]
+        if absent:
+            raise ValueError(f"folder mode needs --models, --pred-dir and --out-dir; missing {absent}")
+        return True
+    absent = [k for k, v in one_file.items() if not v]
+    if absent:
+        raise ValueError(f"give --pred and --out (one file) or --models, --pred-dir and --out-dir "
+                         f"(a training folder); missing {absent}")
+    return False
+
+
+def _summary(metrics: dict[str, Any]) -> dict[str, float]:
+    return {key: round(metrics[key], 2) for key in ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")}
+
+
 def run_evaluate(args: argparse.Namespace) -> int:
+    if _check_mode(args):
+        from fastsegm.evaluation.folder import evaluate_folder
+
+        scored = evaluate_folder(args.gt, args.models, args.pred_dir, args.out_dir,
+                                 box_convention=args.box_convention, coco=not args.no_coco,
+                                 progress=not getattr(args, "quiet", False))
+        print(json.dumps({name: _summary(metrics) for name, metrics in scored.items()}))
+        return 0
+
     from fastsegm.atomic import write_json
     from fastsegm.data.json_files import read_json
     from fastsegm.evaluation.evaluate import evaluate
@@ -53,8 +96,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
                        meta=check_meta(meta), coco=not args.no_coco,
                        progress=not getattr(args, "quiet", False))
     write_json(args.out, metrics)
-    print(json.dumps({key: round(metrics[key], 2) for key in
-                      ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")}))
+    print(json.dumps(_summary(metrics)))
     return 0
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from fastsegm.evaluation.box_iou import check_convention
 from fastsegm.evaluation.coco_crosscheck import coco_average_precision
-from fastsegm.evaluation.ground_truth import load_ground_truth
+from fastsegm.evaluation.ground_truth import GroundTruth, load_ground_truth
 from fastsegm.evaluation.matching import best_matches, rank_order, true_positives
 from fastsegm.evaluation.predictions import load_predictions
 from fastsegm.evaluation.voc_ap import eleven_point_ap
@@ -30,14 +30,15 @@ IOU_THRESHOLDS = (0.5, 0.7)
 METRIC_KEYS = ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")
 
 
-def evaluate(gt: Mapping[str, Any] | str | os.PathLike,
+def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
              predictions: Sequence[Any] | str | os.PathLike,
              box_convention: str = "continuous",
              meta: RunMeta | Mapping[str, Any] | None = None,
              coco: bool = True, progress: bool = True) -> dict[str, Any]:
     """Score COCO results against COCO instances ground truth.
 
-    gt: a COCO instances dict or JSON path (segmentations as polygons or RLE). predictions: a COCO
+    gt: a COCO instances dict or JSON path (segmentations as polygons or RLE), or a GroundTruth
+    already loaded (to score many prediction files against one test set). predictions: a COCO
     results list or JSON path (image_id, category_id, bbox `[x, y, w, h]`, score, segmentation RLE).
     box_convention: "continuous", "voc" or "authors" (see `fastsegm.evaluation.box_iou`). meta: the
     run's RunMeta (or a dict of its fields); missing fields are null. coco: run the pycocotools
@@ -52,7 +53,7 @@ def evaluate(gt: Mapping[str, Any] | str | os.PathLike,
     check_convention(box_convention)
     run_meta = meta if isinstance(meta, RunMeta) else RunMeta.from_dict(meta or {})
     started = time.perf_counter()
-    truth = load_ground_truth(gt)
+    truth = gt if isinstance(gt, GroundTruth) else load_ground_truth(gt)
     dets = load_predictions(predictions, truth)
     loaded = time.perf_counter()
 

@@ -7,14 +7,20 @@ images -> model.transform -> backbone -> proposals (On-line RPN, or the model's 
 -> threshold 0.5.
 F_d and F_s are read at the taps exactly as the feature extraction reads them (the same
 `NetworkPass`); the model's own output layers are never used.
+Everything up to the backbone maps (the frozen trunk) depends only on the network, and so do the
+pre-trained RPN's proposals (O-OS): `SharedTrunkPredictor` computes them once per batch for several
+models fitted on the same network, each model then running only its on-line modules.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from collections import OrderedDict
+from typing import Any, Hashable, Sequence
 
 import torch
 from torch import nn
+from torchvision.models.detection.image_list import ImageList
 
 from fastsegm.features.network_pass import NetworkPass
 from fastsegm.heads.modules import OnlineModules
@@ -24,6 +30,28 @@ from fastsegm.heads.online_rpn import (TEST_NMS_THRESH, TEST_POST_NMS_TOP_N, TES
                                        online_rpn_head, proposal_network)
 from fastsegm.heads.online_segmentation import MASK_THRESHOLD, mask_probabilities
 from fastsegm.models.taps import FeatureTaps
+
+
+@dataclasses.dataclass
+class Trunk:
+    """The frozen network's share of a batch, computed once however many models use it.
+
+    image_list: the model's transform of the images (resized, normalised, padded; image_sizes
+    the resized (h, w)). features: the backbone maps by level. original_sizes: (H, W) of each
+    image as given. proposals: proposals already computed on this batch, by the predictor's
+    `proposal_key` (only sources that do not depend on the model's fitted modules are kept).
+    """
+
+    image_list: ImageList
+    features: "OrderedDict[str, torch.Tensor]"
+    original_sizes: list[tuple[int, int]]
+    proposals: dict[Hashable, list[torch.Tensor]] = dataclasses.field(default_factory=dict)
+
+
+def _check_images(images: Sequence[torch.Tensor]) -> None:
+    for index, image in enumerate(images):
+        if image.ndim != 3 or image.shape[0] != 3:
+            raise ValueError(f"image {index}: expected a (3, H, W) tensor, got shape {tuple(image.shape)}")
 
 
 class OnlinePredictor:
@@ -55,14 +83,34 @@ class OnlinePredictor:
         self.detections_per_image = detections_per_image
         head = online_rpn_head(model, taps, self.modules.rpn) if use_online_rpn else model.rpn.head
         self.rpn = proposal_network(model, head, pre_nms_top_n, post_nms_top_n, rpn_nms_thresh).eval()
+        # The pre-trained RPN's proposals are the same for every model on this network (given the
+        # same selection); the On-line RPN's are this model's own.
+        self.proposal_key: Hashable | None = None if use_online_rpn else (
+            "pretrained", id(model), int(pre_nms_top_n), int(post_nms_top_n), float(rpn_nms_thresh))
         self.class_ids = sorted(modules.detection.classifiers)
 
-    def _detect(self, images: list[torch.Tensor]) -> list[dict[str, torch.Tensor]]:
+    def trunk(self, images: Sequence[torch.Tensor]) -> Trunk:
+        """The frozen trunk of a batch: transform and backbone (call under torch.inference_mode).
+
+        images: (3, H, W) float tensors in [0, 1], on any device. Raises ValueError for another shape.
+        """
+        _check_images(images)
         original_sizes = [(int(img.shape[-2]), int(img.shape[-1])) for img in images]
         image_list, _ = self.model.transform([img.to(self.network.device) for img in images])
-        features = self.network.backbone(image_list)
-        proposals, _ = self.rpn(image_list, features)
-        sizes = image_list.image_sizes
+        return Trunk(image_list, self.network.backbone(image_list), original_sizes)
+
+    def _proposals(self, trunk: Trunk) -> list[torch.Tensor]:
+        if self.proposal_key is not None and self.proposal_key in trunk.proposals:
+            return trunk.proposals[self.proposal_key]
+        proposals, _ = self.rpn(trunk.image_list, trunk.features)
+        if self.proposal_key is not None:
+            trunk.proposals[self.proposal_key] = proposals
+        return proposals
+
+    def _detect(self, trunk: Trunk) -> list[dict[str, torch.Tensor]]:
+        features, original_sizes = trunk.features, trunk.original_sizes
+        proposals = self._proposals(trunk)
+        sizes = trunk.image_list.image_sizes
 
         f_d = self.network.box_features(features, proposals, sizes)
         scores, deltas = detection_outputs(self.modules.detection, f_d, self.class_ids)
@@ -99,12 +147,15 @@ class OnlinePredictor:
         """
         if not images:
             return []
-        for index, image in enumerate(images):
-            if image.ndim != 3 or image.shape[0] != 3:
-                raise ValueError(f"image {index}: expected a (3, H, W) tensor, got shape {tuple(image.shape)}")
+        return self.predict_trunk(self.trunk(list(images)))
+
+    @torch.inference_mode()
+    def predict_trunk(self, trunk: Trunk) -> list[dict[str, torch.Tensor]]:
+        """`predict` from a batch's trunk (`trunk(images)`, possibly made by another predictor
+        on the same network): the same outputs, without recomputing the backbone, nor the
+        pre-trained RPN's proposals when the trunk already holds them."""
         outputs = []
-        for image, result in zip(images, self._detect(list(images))):
-            height, width = int(image.shape[-2]), int(image.shape[-1])
+        for (height, width), result in zip(trunk.original_sizes, self._detect(trunk)):
             masks = result["masks"]
             if masks.shape[0] == 0:
                 binary = torch.zeros((0, height, width), dtype=torch.uint8, device=masks.device)
@@ -114,6 +165,33 @@ class OnlinePredictor:
                             "scores": result["scores"].to("cpu", torch.float32),
                             "labels": result["labels"].to("cpu"), "masks": binary.to("cpu")})
         return outputs
+
+
+class SharedTrunkPredictor:
+    """Several OnlinePredictors on one network: the trunk (and the pre-trained RPN's proposals)
+    computed once per batch, then each predictor's on-line modules.
+
+    predictors: OnlinePredictors built on the same model object (one network loaded once).
+    Raises ValueError for an empty list or predictors on different networks.
+    """
+
+    def __init__(self, predictors: Sequence[OnlinePredictor]) -> None:
+        self.predictors = list(predictors)
+        if not self.predictors:
+            raise ValueError("SharedTrunkPredictor needs at least one predictor")
+        models = {id(p.model) for p in self.predictors}
+        if len(models) != 1:
+            raise ValueError(f"the predictors sit on {len(models)} different networks; a shared trunk "
+                             "needs them all built on the same model object")
+
+    @torch.inference_mode()
+    def predict(self, images: list[torch.Tensor]) -> list[list[dict[str, torch.Tensor]]]:
+        """Per predictor (in order), its `predict(images)` outputs: the same values as calling
+        each predictor alone. Raises ValueError for an image that is not (3, H, W)."""
+        if not images:
+            return [[] for _ in self.predictors]
+        trunk = self.predictors[0].trunk(list(images))
+        return [predictor.predict_trunk(trunk) for predictor in self.predictors]
 
 
 def predict_images(model: nn.Module, taps: FeatureTaps, modules: OnlineModules, images: list[torch.Tensor],

@@ -32,6 +32,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--no-resume", action="store_true", help="ignore an existing OUT.ckpt")
     parser.set_defaults(func=run_pretrain)
 
+    twin = subparsers.add_parser(
+        "random-init", help="the randomly initialised twin of a pre-trained model file (the control)",
+        description="Write a 'pretrained' model file of the same preset as --like with seeded random "
+                    "weights: the control run that shows what the pre-trained features are worth.")
+    twin.add_argument("--like", required=True, help="a pre-trained model file (fastsegm pretrain)")
+    twin.add_argument("--seed", type=int, default=0, help="seed of the random weights (default 0)")
+    twin.add_argument("--out", required=True, help="output model file")
+    twin.set_defaults(func=run_random_init)
+
+    imported = subparsers.add_parser(
+        "import-weights", help="a weights file (e.g. torchvision's COCO Mask R-CNN) as a pre-trained model file",
+        description="Build a preset, load a weights file into it (a fastsegm model file or a plain "
+                    "torchvision state dict, e.g. maskrcnn_resnet50_fpn_coco-bf2d0c1e.pth) and write a "
+                    "'pretrained' model file, without training: the FEATURE-TASK network of the paper.")
+    imported.add_argument("--preset", required=True, help="preset name (e.g. r50_fpn)")
+    imported.add_argument("--weights", required=True, help="weights file")
+    imported.add_argument("--num-classes", type=int, default=91,
+                          help="classes of the weights' FEATURE-TASK, background included (COCO: 91)")
+    imported.add_argument("--out", required=True, help="output model file")
+    imported.set_defaults(func=run_import_weights)
+
 
 def read_config_file(path: str) -> tuple[dict, dict]:
     """(PretrainConfig fields, preset options) from a YAML file. Raises FileNotFoundError /
@@ -48,14 +69,12 @@ def read_config_file(path: str) -> tuple[dict, dict]:
 def run_pretrain(args: argparse.Namespace) -> int:
     import logging
 
-    import torch
-
     from fastsegm.data import load_manifest, open_split
+    from fastsegm.determinism import configure_torch
     from fastsegm.models.model_file import load_model_file
     from fastsegm.models.pretrain import PretrainConfig, losses_summary, pretrain
 
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    configure_torch(args.threads, args.seed)
     values, preset_options = read_config_file(args.config) if args.config else ({}, {})
     flags = {"iterations": args.iterations, "epochs": args.epochs, "batch_size": args.batch_size,
              "lr": args.lr, "seed": args.seed}
@@ -77,4 +96,24 @@ def run_pretrain(args: argparse.Namespace) -> int:
     logging.getLogger("fastsegm.pretrain").info(
         "wrote %s: %s, %d steps, %s, %.1f s of training", out, args.preset, metadata["iteration"],
         losses_summary(metadata["losses"]), metadata["train_seconds"])
+    return 0
+
+
+def run_random_init(args: argparse.Namespace) -> int:
+    from fastsegm.models.random_init import write_random_init
+
+    write_random_init(args.like, args.out, seed=args.seed)
+    return 0
+
+
+def run_import_weights(args: argparse.Namespace) -> int:
+    from fastsegm.models.model_file import MODEL_PREFIX, save_model_file
+    from fastsegm.models.presets import build_preset, preset_record
+    from fastsegm.provenance import collect
+
+    model, _taps = build_preset(args.preset, args.num_classes, weights_path=args.weights)
+    tensors = {MODEL_PREFIX + name: value for name, value in model.state_dict().items()}
+    save_model_file(args.out, "pretrained", tensors, {
+        "preset": preset_record(args.preset, args.num_classes), "weights": str(args.weights),
+        "iteration": 0, "complete": True, "provenance": collect({"weights": str(args.weights)})})
     return 0

@@ -44,7 +44,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "train", help="train the on-line modules of a protocol over an n_B sweep",
         description="One trial of a protocol (SPEC.md s6): the feature pass at the largest n_B "
                     "(re-sampled for the others), the on-line modules per n_B -> OUT/model_nB{n}.pt "
-                    "(kind kernel_heads) and OUT/timing.csv; caches under OUT/cache (reused when complete).")
+                    "(kind kernel_heads), OUT/timing.csv and, last, OUT/models.json (the index `fastsegm "
+                    "predict --models` reads); caches under OUT/cache (reused when complete).")
     _add_common(train)
     train.add_argument("--split", required=True, help="training split file (train.txt)")
     train.add_argument("--trial", type=int, required=True, help="0-based trial index")
@@ -52,8 +53,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="the n_B sweep, e.g. 2,5,10 (default: the config's n_B)")
     train.add_argument("--out", required=True, help="output folder")
     train.add_argument("--no-stage2-shuffle", action="store_true",
-                       help="negatives in stream order (the shuffling ablation; RunMeta.variant no_shuffle)")
+                       help="negatives in stream order (the shuffling ablation; RunMeta.variant no_shuffle "
+                            "unless --variant names it)")
     train.add_argument("--run", help="RunMeta.run: the scale name (micro, tiny, paper)")
+    train.add_argument("--method", metavar="NAME",
+                       help="RunMeta.method: the method's name in the workflow's methods table "
+                            "(default: the protocol's name)")
+    train.add_argument("--head", metavar="NAME",
+                       help="registered classifier head of every module, e.g. falkon or ridge (`fastsegm "
+                            "heads` lists them; default: the config's, falkon unless it says otherwise); "
+                            "RunMeta.head records it")
+    train.add_argument("--variant", metavar="LABEL",
+                       help="RunMeta.variant label (default: none, or no_shuffle with --no-stage2-shuffle)")
     train.add_argument("--cache", help="root of the feature caches (default OUT/cache); a pass's cache is "
                                         "CACHE/<phase>_<modules> (e.g. extraction_rpn-detection-segmentation, "
                                         "as `fastsegm extract --out` may have written it)")
@@ -79,10 +90,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _setup(args: argparse.Namespace) -> bool:
     import os
 
-    import torch
+    from fastsegm.determinism import configure_torch
 
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    configure_torch(args.threads, args.seed)
     return not getattr(args, "quiet", False) and os.environ.get("TQDM_DISABLE") != "1"
 
 
@@ -92,7 +102,8 @@ def run_train(args: argparse.Namespace) -> int:
     progress = _setup(args)
     paths = train_protocol(args.protocol, args.model, args.dataset, args.root, args.split, args.config or None,
                            args.trial, args.seed, args.n_b, args.out, shuffle=not args.no_stage2_shuffle,
-                           run=args.run, device=args.device, progress=progress, cache_dir=args.cache)
+                           run=args.run, device=args.device, progress=progress, cache_dir=args.cache,
+                           method=args.method, head=args.head, variant=args.variant)
     for path in paths:
         print(path)
     return 0

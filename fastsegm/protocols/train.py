@@ -12,6 +12,7 @@ Outputs in `out_dir`:
   dataset and split, the passes (cache folders, seconds, bytes per image), the phase seconds,
   Train Time, time after acquisition, and the provenance record.
 - `meta_nB{n}.json` per n_B: that model's RunMeta alone (`fastsegm evaluate --meta-json` reads it).
+- `models.json` (fastsegm.model_index), written last: one entry `model_nB{n}` per n_B.
 - `timing.csv` (fastsegm.timing columns): a shared pass's row has an empty n_B (it applies to every
   n_B of the sweep, the report joins it to each); every other row carries its n_B.
 - `cache/`: the feature caches (a complete one is reused when the command runs again).
@@ -23,7 +24,7 @@ import hashlib
 import logging
 import os
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 from fastsegm.atomic import write_json
 from fastsegm.protocols.protocol import Protocol
@@ -112,6 +113,39 @@ def open_training_run(protocol: "str | Protocol", pretrained_path: str | os.Path
     return runner, context
 
 
+def check_head(head: str) -> None:
+    """Raise ValueError naming the registered heads unless `head` is one of them."""
+    from fastsegm.heads.registry import classifier_names
+
+    if head not in classifier_names():
+        raise ValueError(f"unknown head {head!r}; registered: {classifier_names()} (`fastsegm heads` lists them)")
+
+
+def apply_head(settings: dict[str, Any], head: str | None) -> dict[str, Any]:
+    """Set `head` (a registered classifier name) as every module's classifier in `settings`
+    (resolve_protocol_config output, changed in place and returned); None leaves the config's.
+
+    Raises ValueError naming the registered heads when `head` is not one of them.
+    """
+    from fastsegm.heads.config import MODULE_NAMES
+
+    if head is None:
+        return settings
+    check_head(head)
+    for name in MODULE_NAMES:
+        settings["heads"][name]["classifier"] = head
+    return settings
+
+
+def head_label(heads: Mapping[str, Any], modules: Sequence[str]) -> str:
+    """RunMeta.head of modules fitted with `heads` (a resolved heads config): the classifier's name
+    when every module in `modules` uses the same one, else `rpn=ridge,detection=falkon,...`."""
+    names = {module: heads[module]["classifier"] for module in modules}
+    if len(set(names.values())) == 1:
+        return next(iter(names.values()))
+    return ",".join(f"{module}={name}" for module, name in names.items())
+
+
 def _pass_rows(passes: list[Any], meta: RunMeta) -> list[dict[str, Any]]:
     from fastsegm.timing import timing_row
 
@@ -130,7 +164,8 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
                    root: str | os.PathLike, split_file: str | os.PathLike, config: Any, trial: int, seed: int,
                    n_B_values: Sequence[int] | None, out_dir: str | os.PathLike, shuffle: bool = True,
                    run: str | None = None, *, device: Any = None, progress: bool = True,
-                   cache_dir: str | os.PathLike | None = None) -> list[Path]:
+                   cache_dir: str | os.PathLike | None = None, method: str | None = None,
+                   head: str | None = None, variant: str | None = None) -> list[Path]:
     """Train one trial of `protocol` for every n_B of the sweep.
 
     protocol: a registered name ("ours", "ours_serial", "oos") or a Protocol. pretrained_path:
@@ -143,30 +178,43 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
     adds `_nB{n}_rpn<digest of its On-line RPN>`); a complete cache with the same settings (one
     written by `fastsegm extract`, say) is reused and its recorded extraction time reported. shuffle: Stage-2 shuffle; False is the
     `no_shuffle` variant. run: RunMeta.run (scale name). device: torch device (default CUDA
-    when available). Returns the model paths in n_B order.
+    when available). method: RunMeta.method, the method's name in the workflow's methods table
+    (default: the protocol's name). head: the registered classifier of every module (default:
+    the config's, falkon unless it says otherwise); RunMeta.head records it (`head_label`).
+    variant: RunMeta.variant (default: None, or `no_shuffle` when shuffle is False).
+    Ends with OUT/models.json (fastsegm.model_index; removed first, so a run that stops leaves
+    none). Returns the model paths in n_B order.
     Raises FileNotFoundError / ValueError for missing or bad inputs.
     """
     from fastsegm import provenance
+    from fastsegm.heads.serialization import MODEL_KIND
+    from fastsegm.model_index import index_path, model_entry, write_models_index
     from fastsegm.timing import write_timing_csv
 
     if not isinstance(trial, int) or trial < 0 or not isinstance(seed, int):
         raise ValueError(f"trial must be an integer >= 0 and seed an integer, got {trial!r}, {seed!r}")
+    if head is not None:
+        check_head(head)  # before the network and the split are loaded
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    index_path(out_dir).unlink(missing_ok=True)  # an index says the run's models are complete
     runner, context = open_training_run(protocol, pretrained_path, dataset, root, split_file, config, seed,
                                         cache_dir or out_dir / "cache", shuffle=shuffle, device=device,
                                         progress=progress)
-    protocol, settings = context["protocol"], context["settings"]
+    protocol, settings = context["protocol"], apply_head(context["settings"], head)
     n_B_values = check_n_B_values(n_B_values, settings["n_B"])
-    base_meta = RunMeta(run=run, dataset=context["dataset"]["name"], method=protocol.name,
-                        variant=None if shuffle else NO_SHUFFLE_VARIANT, trial=trial, seed=seed, shuffle=bool(shuffle))
+    if variant is None and not shuffle:
+        variant = NO_SHUFFLE_VARIANT
+    base_meta = RunMeta(run=run, dataset=context["dataset"]["name"], method=method or protocol.name,
+                        head=head_label(settings["heads"], protocol.fitted_modules), variant=variant,
+                        trial=trial, seed=seed, shuffle=bool(shuffle))
     shared = runner.run_shared(max(n_B_values))
     rows = _pass_rows(shared, base_meta)
     for record in shared:
         log.info("%s %s: %s pass, %d images in %.1f s (%.2f img/s), %.3f MB per image", protocol.name,
                  base_meta.dataset, record.step.label, record.n_images, record.seconds,
                  record.n_images / max(record.seconds, 1e-9), record.bytes_per_image / 1e6)
-    paths = []
+    paths, entries = [], []
     for n_B in n_B_values:
         meta = base_meta.replace(n_B=n_B)
         result = runner.run_n_B(n_B)
@@ -194,8 +242,10 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
         modules.save(path, metadata)
         write_json(meta_path(out_dir, n_B), meta.to_dict())  # for `fastsegm evaluate --meta-json`
         paths.append(path)
+        entries.append(model_entry(out_dir, path, MODEL_KIND, meta))
         log.info("%s %s n_B=%d: Train Time %.1f s (after acquisition %.1f s; %s) -> %s", protocol.name,
                  meta.dataset, n_B, train_time, after,
                  ", ".join(f"{k} {v:.1f}" for k, v in phases.items()), path)
     write_timing_csv(out_dir / "timing.csv", rows)
+    write_models_index(out_dir, entries)  # last: its presence says every model file is complete
     return paths

@@ -2,9 +2,10 @@
 
 A *cell* is one configuration of one dataset summarised over its trials. Cell names:
 `<method>` (the benchmark configuration), `<method>@<variant>` (e.g. `ours@no_shuffle`,
-`full@one_epoch`), and `<baseline>@no_shuffle` for a Mask R-CNN baseline trained with
-`shuffle = false`. A *curve* is a list of cells of one method along its n_B sweep (kernel methods)
-or its time budgets (baselines), for the trade-off figures.
+`ours@random_init`, `full@one_epoch`); a run with `shuffle = false` and no variant (or the
+one-epoch snapshot of such a run) is `<method>@no_shuffle` too. A *curve* is a list of cells of one
+method along its time budgets (when it has budget runs: the baselines) or its n_B sweep, for the
+trade-off figures. `role_view` renames cells by the paper method they stand for, for the claims.
 
 Std is the population std (ddof = 0). A configuration with fewer trials than expected keeps its
 mean over the trials it has and says which trials are missing (`Cell.missing_trials`).
@@ -15,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import defaultdict
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -23,7 +24,6 @@ from fastsegm.reporting.collect import METRIC_KEYS
 from fastsegm.reporting.runs import Run
 
 VALUE_KEYS = METRIC_KEYS + ("train_time_s", "after_acquisition_s")
-BASELINES = ("full", "output_layers", "store_features")
 #: Variant label a baseline's one-epoch (shuffled) run carries for the shuffling ablation.
 ONE_EPOCH_VARIANT = "one_epoch"
 NO_SHUFFLE_VARIANT = "no_shuffle"
@@ -154,8 +154,14 @@ def expected_trials(provenance: list[Mapping[str, Any]], runs: list[Run],
     return max(len(t) for t in counts.values()), "the most trials any configuration has"
 
 
-def _pick_benchmark(configs: dict[tuple, list[Run]], preferred_n_B: int | None) -> tuple[tuple, str]:
-    """The benchmark configuration among those of one cell name, and a note when a choice was made."""
+def _pick_benchmark(configs: dict[tuple, list[Run]], preferred: tuple[int, str] | None,
+                    variant: str | None = None) -> tuple[tuple, str]:
+    """The benchmark configuration among those of one cell name, and a note when a choice was made.
+
+    preferred: (n_B, where it comes from) of the benchmark when an n_B sweep was run. variant: the
+    cell's variant, preferred among runs that differ only in variant (a no-shuffle run's own model
+    over its one-epoch snapshot, which lands in the same cell).
+    """
     full_runs = [k for k in configs if k[3] is None]
     if not full_runs:
         key = max(configs, key=lambda k: k[3])
@@ -164,27 +170,30 @@ def _pick_benchmark(configs: dict[tuple, list[Run]], preferred_n_B: int | None) 
         return full_runs[0], ""
     n_Bs = sorted({k[2] for k in full_runs if k[2] is not None})
     if not n_Bs:
-        return full_runs[0], f"{len(full_runs)} configurations differ only in shuffle: the first stands in"
-    if preferred_n_B in n_Bs:
-        choice, why = preferred_n_B, "the paper's setting"
+        own = [k for k in full_runs if k[1] == variant]
+        if len(own) == 1:
+            return own[0], ""
+        return full_runs[0], f"{len(full_runs)} configurations differ only in shuffle or variant: the first stands in"
+    if preferred is not None and preferred[0] in n_Bs:
+        choice, why = preferred
     else:
-        choice, why = max(n_Bs), "the largest of the sweep"
+        choice, why = max(n_Bs), "the largest of the sweep" + (
+            f"; {preferred[1]} gives n_B = {preferred[0]}, not run" if preferred is not None else "")
     key = next(k for k in full_runs if k[2] == choice)
     return key, f"n_B = {choice} ({why}; sweep {n_Bs})"
 
 
 def build_results(runs: list[Run], n_expected: int | None, trials_source: str = "",
-                  preferred_n_B: Mapping[str, Mapping[str, int]] | None = None,
-                  counterpart: Mapping[str, str] | None = None) -> ResultSet:
+                  preferred_n_B: Mapping[str, Mapping[str, tuple[int, str]]] | None = None,
+                  baselines: Iterable[str] = ()) -> ResultSet:
     """Cells and curves of every dataset in `runs`.
 
-    preferred_n_B[paper dataset][method]: the n_B that makes the benchmark cell when a sweep was run
-    (the paper's, or one given on the command line); counterpart maps a dataset to the paper dataset
-    whose preferences apply (synth_ycbv -> ycbv). Baselines without a one-epoch run get an
-    `@one_epoch` cell copied from their benchmark cell, with a note saying so.
+    preferred_n_B[dataset][method] = (n_B, where it comes from): the n_B that makes the benchmark
+    cell when a sweep was run (the methods file's benchmark_n_B, else the paper's). baselines: the
+    Mask R-CNN methods; each without a one-epoch run gets an `@one_epoch` cell copied from its
+    benchmark cell, with a note saying so.
     """
     preferred_n_B = preferred_n_B or {}
-    counterpart = counterpart or {}
     grouped: dict[str, dict[str, dict[tuple, list[Run]]]] = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
     for run in runs:
         grouped[run.meta["dataset"]][cell_name(run.meta)][_config_key(run.meta)].append(run)
@@ -192,17 +201,17 @@ def build_results(runs: list[Run], n_expected: int | None, trials_source: str = 
     cells: dict[str, dict[str, Cell]] = {}
     curves: dict[str, dict[str, list[Cell]]] = {}
     for dataset, by_name in grouped.items():
-        prefs = preferred_n_B.get(dataset) or preferred_n_B.get(counterpart.get(dataset, ""), {})
+        prefs = preferred_n_B.get(dataset, {})
         cells[dataset], curves[dataset] = {}, {}
         for name, configs in sorted(by_name.items()):
-            method = name.split("@")[0]
-            key, note = _pick_benchmark(configs, prefs.get(method))
+            method, _, variant = name.partition("@")
+            key, note = _pick_benchmark(configs, prefs.get(method), variant or None)
             cells[dataset][name] = summarise(name, dataset, configs[key], n_expected,
                                              _config_dict(key), note)
-            curve = _curve(dataset, name, method, configs, n_expected)
+            curve = _curve(dataset, name, configs, n_expected)
             if curve:
                 curves[dataset][name] = curve
-        for baseline in BASELINES:
+        for baseline in baselines:
             bench = cells[dataset].get(baseline)
             one_epoch = f"{baseline}@{ONE_EPOCH_VARIANT}"
             if bench is not None and one_epoch not in cells[dataset]:
@@ -212,17 +221,35 @@ def build_results(runs: list[Run], n_expected: int | None, trials_source: str = 
     return ResultSet(cells, curves, n_expected, trials_source)
 
 
+def role_view(results: ResultSet, role_cell: Callable[[str], str | None],
+              order: Callable[[str], Any] = str) -> ResultSet:
+    """`results` keyed by the paper's cell names: cell `m@v` under `role_cell("m@v")` (e.g.
+    "kernel_ours" -> "ours"); cells without a role are left out. The Cells keep their own names,
+    so the claims' numbers say which method decided them. When two cells would take one name, the
+    first in `order` wins.
+    """
+    cells: dict[str, dict[str, Cell]] = {}
+    curves: dict[str, dict[str, list[Cell]]] = {}
+    for target, source in ((cells, results.cells), (curves, results.curves)):
+        for dataset, by_name in source.items():
+            view = target.setdefault(dataset, {})
+            for name in sorted(by_name, key=order):
+                role = role_cell(name)
+                if role is not None and role not in view:
+                    view[role] = by_name[name]
+    return ResultSet(cells, curves, results.n_expected, results.trials_source)
+
+
 def _config_dict(key: tuple) -> dict[str, Any]:
     return dict(zip(("method", "variant", "n_B", "budget_s", "shuffle"), key))
 
 
-def _curve(dataset: str, name: str, method: str, configs: dict[tuple, list[Run]],
-           n_expected: int | None) -> list[Cell]:
-    """The trade-off points of one cell name: baselines over budgets, kernel methods over n_B."""
-    if method in BASELINES:
-        keys = [k for k in configs if k[3] is not None]
-    else:
-        keys = [k for k in configs if k[3] is None and k[2] is not None]
+def _curve(dataset: str, name: str, configs: dict[tuple, list[Run]], n_expected: int | None) -> list[Cell]:
+    """The trade-off points of one cell name: over its time budgets if it has budget runs (the
+    baselines' checkpoints), else over its n_B sweep (two points at least)."""
+    keys = [k for k in configs if k[3] is not None]
+    if not keys:
+        keys = [k for k in configs if k[2] is not None]
         if len(keys) < 2:
             return []
     points = []

@@ -1,7 +1,9 @@
-"""Decide the paper's claims (SPEC.md s11) from a ResultSet, with the checks of claims.yaml.
+"""Decide the paper's claims from a ResultSet, with the checks of claims.yaml.
 
-Every verdict is computed from the cells (never typed) and comes with the numbers that decided it.
-Statuses: "holds", "does not hold", "not run" (a cell or value it needs has no data).
+The checks name the paper's methods (roles); the report passes the measured cells keyed by role
+(`cells.role_view`). Every verdict is computed from the cells (never typed) and comes with the
+numbers that decided it (named by the measured method). Statuses: "holds", "does not hold",
+"not run" (a cell or value it needs has no data).
 """
 
 from __future__ import annotations
@@ -134,7 +136,7 @@ def _fmt(stat: Stat, key: str) -> str:
         return "—"
     unit = " s" if key.endswith("_s") else ""
     spread = f" ± {stat.std:.2f}" if stat.std is not None else ""
-    return f"{stat.mean:.2f}{spread}{unit}"
+    return f"{stat.mean:.2f}{spread}{unit} (n={stat.n})"
 
 
 def _describe(cell: Cell, key: str) -> str:
@@ -221,9 +223,9 @@ def _highest(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: M
     key, op = check["value"], check["op"]
     desc = f"{check['cell']}.{key} {op} every other of {', '.join(check['among'])}"
     cell, why = _lookup(results, dataset, {"cell": check["cell"], "value": key})
-    others = [results.cell(dataset, name) for name in check["among"] if name != check["cell"]]
-    present = [c for c in others if c is not None and c.stat(key).mean is not None]
-    absent = [n for n in check["among"] if n != check["cell"] and n not in {c.name for c in present}]
+    others = {name: results.cell(dataset, name) for name in check["among"] if name != check["cell"]}
+    present = [c for c in others.values() if c is not None and c.stat(key).mean is not None]
+    absent = [n for n, c in others.items() if c is None or c.stat(key).mean is None]
     if cell is None or not present:
         return CheckResult(desc, NOT_RUN, why or "no other method has data")
     best = max(present, key=lambda c: c.stat(key).mean)

@@ -1,10 +1,12 @@
-# The paper's claims (SPEC.md s11), as checks the report decides from each run's own numbers, per
-# dataset. Edit the comparators and tolerances here; the report prints which numbers decided each.
+# The paper's claims, as checks the report decides from each run's own numbers, per dataset. Edit
+# the comparators and tolerances here; the report prints which numbers decided each.
 #
-# Cells (see fastsegm/reporting/cells.py): `ours`, `ours_serial`, `oos`, `full`, `output_layers`,
-# `store_features`, `incremental` are benchmark configurations; `<baseline>@one_epoch` and
-# `<baseline>@no_shuffle` the shuffling ablation (1 epoch with / without shuffling);
-# `ours@no_shuffle` Ours without the Stage-2 shuffle.
+# Cells name the paper's methods (roles): `ours`, `ours_serial`, `oos`, `incremental` (protocols
+# with the falkon head), `full`, `output_layers`, `store_features` (baselines) are benchmark
+# configurations; `<baseline>@one_epoch` and `<baseline>@no_shuffle` the shuffling ablation (1 epoch
+# with / without shuffling); `ours@no_shuffle` Ours without the Stage-2 shuffle. Each is the cell of
+# the method of the methods file that plays that role, so a method with another head (e.g. a ridge
+# `ours_ridge`) is in the tables but never decides a claim.
 # Values: mAP50_bbox, mAP50_segm, mAP70_bbox, mAP70_segm (percent), train_time_s, after_acquisition_s.
 #
 # Check kinds:

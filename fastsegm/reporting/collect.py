@@ -1,4 +1,4 @@
-"""Find and load the tidy files under a results folder: metrics JSON, timing CSVs, provenance JSON.
+"""Find and load the files under a results folder: metrics JSON, timing CSVs, provenance JSON.
 
 A metrics file is any JSON object with a `meta` object and `mAP50_segm`; a timing CSV is any CSV
 whose header names `phase` and `seconds` (it must then be exactly `TIMING_COLUMNS`); a provenance
@@ -28,26 +28,30 @@ METRIC_KEYS = ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")
 MAX_JSON_BYTES = 64 * 2**20
 
 _INT_FIELDS = ("trial", "seed", "n_B")
-_STR_FIELDS = ("run", "dataset", "method", "variant")
+_STR_FIELDS = ("run", "dataset", "method", "head", "variant")
 
 
 @dataclasses.dataclass
 class Collected:
-    """What a results folder holds, typed and checked.
+    """What the report reads (a results folder, or the tidy tables), typed and checked.
 
-    metrics: one dict per metrics file: `meta` (RunMeta.to_dict(), typed), the four mAPs, `path`.
-    timings: one dict per timing row: the RunMeta fields, phase, seconds, n_images, device, `path`,
-    `line`. provenance: the provenance dicts, each with its `path` added.
+    source: where it came from, for the report's text. metrics: one dict per metrics file (or
+    results.csv row): `meta` (RunMeta.to_dict(), typed), the four mAPs, `path`. timings: one dict per
+    timing row: the RunMeta fields, phase, seconds, n_images, device, `path`, `line`. provenance:
+    the provenance dicts, each with its `path` added.
     """
 
-    root: Path
+    source: str
     metrics: list[dict[str, Any]]
     timings: list[dict[str, Any]]
     provenance: list[dict[str, Any]]
 
 
-def _typed_meta(raw: dict[str, Any], where: str) -> dict[str, Any]:
-    """RunMeta fields of `raw` with their types checked (JSON values or CSV strings)."""
+def typed_meta(raw: dict[str, Any], where: str) -> dict[str, Any]:
+    """RunMeta fields of `raw` (JSON values or CSV strings) typed and checked; ValueError naming `where`.
+
+    A field `raw` lacks is null (files written before it existed, e.g. `head`).
+    """
     try:
         meta = RunMeta.from_dict(raw).to_dict()
     except ValueError as exc:
@@ -123,17 +127,27 @@ def load_metrics_file(path: str | Path, data: Any = None) -> dict[str, Any] | No
         data = _read_json(path)
     if not (isinstance(data, dict) and isinstance(data.get("meta"), dict) and "mAP50_segm" in data):
         return None
-    record: dict[str, Any] = {"meta": _typed_meta(data["meta"], str(path)), "path": str(path)}
+    record: dict[str, Any] = {"meta": typed_meta(data["meta"], str(path)), "path": str(path)}
     for key in METRIC_KEYS:
         if key not in data:
             raise ValueError(f"{path}: metrics file lacks {key!r}; expected all of {list(METRIC_KEYS)}")
-        value = data[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ValueError(f"{path}: {key} = {value!r}: expected a finite number (percent)")
-        if not 0.0 <= value <= 100.0:
-            raise ValueError(f"{path}: {key} = {value!r}: expected a percentage in [0, 100]")
-        record[key] = float(value)
+        record[key] = checked_percent(data[key], f"{path}: {key}")
     return record
+
+
+def checked_percent(value: Any, where: str) -> float:
+    """An mAP as a float; ValueError naming `where` unless a finite number in [0, 100] (a CSV
+    cell's text is parsed first)."""
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise ValueError(f"{where} = {value!r}: expected a finite number (percent)") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{where} = {value!r}: expected a finite number (percent)")
+    if not 0.0 <= value <= 100.0:
+        raise ValueError(f"{where} = {value!r}: expected a percentage in [0, 100]")
+    return float(value)
 
 
 def load_timing_file(path: str | Path) -> list[dict[str, Any]] | None:
@@ -150,7 +164,7 @@ def load_timing_file(path: str | Path) -> list[dict[str, Any]] | None:
     rows = []
     for line, raw in enumerate(read_timing_csv(path), start=2):
         where = f"{path}:{line}"
-        row = _typed_meta({k: raw[k] for k in RunMeta.FIELDS}, where)
+        row = typed_meta({k: raw[k] for k in RunMeta.FIELDS}, where)
         if not raw["phase"]:
             raise ValueError(f"{where}: empty phase name")
         seconds = _as_float(raw["seconds"], f"{where}: seconds")
@@ -206,15 +220,22 @@ def collect(results_dir: str | Path, run: str | None = None) -> Collected:
                     provenance.append({**data["provenance"], "path": str(path)})
             elif _is_provenance(path, data):
                 provenance.append({**data, "path": str(path)})
-    if run is not None:
-        runs_seen = sorted({str(m["meta"]["run"]) for m in metrics})
-        metrics = [m for m in metrics if m["meta"]["run"] == run]
-        timings = [t for t in timings if t["run"] == run]
-        provenance = [p for p in provenance
-                      if not isinstance(p.get("config"), dict) or p["config"].get("run") in (None, run)]
-        if not metrics:
-            raise FileNotFoundError(
-                f"no metrics file of run {run!r} under {root}; runs found: {runs_seen or 'none'}")
     if not metrics:
         raise FileNotFoundError(f"no metrics JSON file (an object with 'meta' and 'mAP50_segm') under {root}")
-    return Collected(root=root, metrics=metrics, timings=timings, provenance=provenance)
+    return select_run(Collected(source=f"`{root}`", metrics=metrics, timings=timings, provenance=provenance),
+                      run)
+
+
+def select_run(collected: Collected, run: str | None) -> Collected:
+    """Only the files of `run` (all when None). Raises FileNotFoundError naming the runs there are
+    when `run` has no metrics."""
+    if run is None:
+        return collected
+    runs_seen = sorted({str(m["meta"]["run"]) for m in collected.metrics})
+    metrics = [m for m in collected.metrics if m["meta"]["run"] == run]
+    if not metrics:
+        raise FileNotFoundError(f"no metrics file of run {run!r} in {collected.source}; "
+                                f"runs found: {runs_seen or 'none'}")
+    provenance = [p for p in collected.provenance
+                  if not isinstance(p.get("config"), dict) or p["config"].get("run") in (None, run)]
+    return Collected(collected.source, metrics, [t for t in collected.timings if t["run"] == run], provenance)

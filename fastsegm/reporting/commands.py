@@ -1,39 +1,84 @@
-"""`fastsegm report`: tables, trade-off figures, timings, claims and report.md of a run."""
+"""`fastsegm tabulate` (metrics + timings -> the tidy tables) and `fastsegm report` (tables -> report.md)."""
 
 from __future__ import annotations
 
 import argparse
 
 
-def _n_B_pair(text: str) -> tuple[str, int]:
-    method, sep, value = text.partition("=")
-    if not sep or not method or not value.isdigit() or int(value) < 1:
-        raise argparse.ArgumentTypeError(f"expected METHOD=N with N >= 1 (e.g. ours=10), got {text!r}")
-    return method, int(value)
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "report", help="tables, figures, timings, claims and report.md from a results folder",
-        description="Read the metrics JSON, timing CSV and provenance files under --results (never models) "
-                    "and write tables/, figures/, timings/, claims.csv and report.md under --out.")
-    parser.add_argument("--results", required=True, help="results folder, e.g. results/tiny")
-    parser.add_argument("--out", required=True, help="output folder, e.g. paper_figures/tiny")
-    parser.add_argument("--run", default=None, help="use only the files whose meta.run is this")
-    parser.add_argument("--trials", type=int, default=None,
-                        help="trials each configuration should have (default: the config, else the most seen)")
-    parser.add_argument("--n-B", dest="n_B", type=_n_B_pair, action="append", default=[], metavar="METHOD=N",
-                        help="n_B of a method's benchmark row when an n_B sweep was run (repeatable)")
-    parser.add_argument("--claims", default=None, help="claims file (default: the package's claims.yaml)")
-    parser.add_argument("--published", default=None,
+    tabulate = subparsers.add_parser(
+        "tabulate", help="metrics JSON + timing CSVs -> results.csv, per_class.csv, timings.csv",
+        description="Join the metrics files of a run with its timing CSVs into the tidy tables the report "
+                    "reads: results.csv (one row per metrics file: meta, model, mAPs, COCO cross-check, "
+                    "train time), per_class.csv (one row per metrics file and class) and timings.csv "
+                    "(every timing row, checked). Every file is checked before anything is written.")
+    tabulate.add_argument("--metrics", nargs="+", required=True, metavar="FILE",
+                          help="metrics JSON files (written by `fastsegm evaluate`)")
+    tabulate.add_argument("--timings", nargs="*", default=[], metavar="FILE",
+                          help="timing CSV files (written by train / finetune)")
+    tabulate.add_argument("--results-csv", required=True, help="results.csv to write")
+    tabulate.add_argument("--timings-csv", required=True, help="timings.csv to write")
+    tabulate.add_argument("--per-class-csv", default=None,
+                          help="per-class APs to write (default: per_class.csv beside --results-csv)")
+    tabulate.set_defaults(func=run_tabulate)
+
+    report = subparsers.add_parser(
+        "report", help="tables, figures, timings, claims and report.md from the tidy tables",
+        description="Read results.csv and timings.csv (`fastsegm tabulate`; or, for older runs, the files "
+                    "under --results) and the methods file, and write tables/, figures/, timings/, "
+                    "claims.csv and report.md under --out. Labels, order, colours, the paper method each "
+                    "method plays, benchmark n_B and trials come from the methods file.")
+    report.add_argument("--results-csv", help="results.csv of the run")
+    report.add_argument("--timings-csv", help="timings.csv of the run")
+    report.add_argument("--results", default=None, metavar="DIR",
+                        help="instead of the two tables: find the metrics, timing and provenance files "
+                             "under DIR (results written before `fastsegm tabulate` existed)")
+    report.add_argument("--methods", required=True, metavar="METHODS_YAML",
+                        help="the methods file: methods (name, label, color, kind, protocol/baseline, head, "
+                             "benchmark_n_B), variants, trials")
+    report.add_argument("--out", required=True, help="output folder, e.g. paper_figures/tiny")
+    report.add_argument("--provenance", action="append", default=[], metavar="FILE",
+                        help="a provenance JSON of the run (repeatable), shown in the report")
+    report.add_argument("--run", default=None, help="use only the rows whose meta.run is this")
+    report.add_argument("--trials", type=int, default=None,
+                        help="trials each configuration should have (default: the methods file's, else the "
+                             "provenance's, else the most seen)")
+    report.add_argument("--claims", default=None, help="claims file (default: the package's claims.yaml)")
+    report.add_argument("--published", default=None,
                         help="published numbers (default: the package's published.yaml)")
-    parser.set_defaults(func=run_report)
+    report.set_defaults(func=run_report)
+
+
+def run_tabulate(args: argparse.Namespace) -> int:
+    from fastsegm.reporting.tidy import tabulate
+
+    counts = tabulate(args.metrics, args.timings, args.results_csv, args.timings_csv, args.per_class_csv)
+    print(f"wrote {args.results_csv} ({counts['results']} rows, per-class {counts['per_class']}) and "
+          f"{args.timings_csv} ({counts['timings']} rows)")
+    return 0
 
 
 def run_report(args: argparse.Namespace) -> int:
+    from fastsegm.reporting.methods import load_methods
     from fastsegm.reporting.report import build_report
 
-    report = build_report(args.results, args.out, run=args.run, trials=args.trials, n_B=dict(args.n_B),
+    tables = (args.results_csv, args.timings_csv)
+    if args.results is not None:
+        if any(tables):
+            raise ValueError("give --results-csv and --timings-csv, or --results DIR, not both")
+        from fastsegm.reporting.collect import collect
+        from fastsegm.reporting.tidy import read_provenance
+
+        collected = collect(args.results, args.run)
+        collected.provenance += [read_provenance(p) for p in args.provenance]
+    else:
+        if not all(tables):
+            raise ValueError("give --results-csv and --timings-csv (written by `fastsegm tabulate`), "
+                             "or --results DIR")
+        from fastsegm.reporting.tidy import load_tables
+
+        collected = load_tables(args.results_csv, args.timings_csv, args.provenance, args.run)
+    report = build_report(collected, args.out, load_methods(args.methods), run=args.run, trials=args.trials,
                           claims_path=args.claims, published_path=args.published)
     counts: dict[str, int] = {}
     for claim in report.claims:

@@ -1,8 +1,8 @@
 """The trade-off figures (Fig. 6, 7): the four mAPs against the time after acquisition.
 
-Ours over its n_B sweep, each baseline over its time budgets (and any other method with a sweep);
-mean line and a band of ± one population std over trials. `tradeoff_records` computes, the
-`plot_tradeoff` draws (matplotlib, Agg backend), so a change of style never recomputes anything.
+Each method over its n_B sweep or its time budgets; mean line and a band of ± one population std
+over trials. `tradeoff_records` computes (with each curve's label and colour from the methods
+file), `plot_tradeoff` draws (matplotlib, Agg backend), so a change of style never recomputes anything.
 """
 
 from __future__ import annotations
@@ -13,29 +13,28 @@ from typing import Any, Mapping
 from fastsegm.atomic import atomic_path
 from fastsegm.reporting.cells import ResultSet
 from fastsegm.reporting.collect import METRIC_KEYS
-from fastsegm.reporting.tables import METRIC_HEADERS, row_label
-
-COLOURS = {"ours": "tab:blue", "full": "tab:red", "output_layers": "tab:green",
-           "store_features": "tab:orange", "ours_serial": "tab:purple", "oos": "tab:brown"}
-PAPER_FIGURE = {"ycbv": "Fig. 6", "ho3d": "Fig. 7"}
+from fastsegm.reporting.methods import MethodTable
+from fastsegm.reporting.tables import METRIC_HEADERS
 
 
-def tradeoff_records(results: ResultSet, dataset: str) -> list[dict[str, Any]]:
-    """One record per curve point of `dataset`: cell, n_B / budget_s, time (mean, std), each mAP.
+def tradeoff_records(results: ResultSet, dataset: str, methods: MethodTable) -> list[dict[str, Any]]:
+    """One record per curve point of `dataset`: cell, label, colour, n_B / budget_s, time (mean,
+    std, n), each mAP (mean, std, n).
 
-    Sorted by cell, then by time. Empty when the dataset has no curve.
+    Curves in the methods file's order, points by time. Empty when the dataset has no curve.
     """
     records = []
-    for name, points in sorted(results.curves.get(dataset, {}).items()):
+    for name, points in sorted(results.curves.get(dataset, {}).items(), key=lambda kv: methods.sort_key(kv[0])):
         for cell in points:
             time = cell.stat("after_acquisition_s")
-            record = {"dataset": dataset, "cell": name, "n_B": cell.config.get("n_B"),
+            record = {"dataset": dataset, "cell": name, "label": methods.label(name),
+                      "color": methods.color(name), "n_B": cell.config.get("n_B"),
                       "budget_s": cell.config.get("budget_s"), "trials": cell.n,
                       "n_expected": cell.n_expected, "after_acquisition_s_mean": time.mean,
-                      "after_acquisition_s_std": time.std, "note": cell.note}
+                      "after_acquisition_s_std": time.std, "after_acquisition_s_n": time.n, "note": cell.note}
             for key in METRIC_KEYS:
                 stat = cell.stat(key)
-                record[f"{key}_mean"], record[f"{key}_std"] = stat.mean, stat.std
+                record[f"{key}_mean"], record[f"{key}_std"], record[f"{key}_n"] = stat.mean, stat.std, stat.n
             records.append(record)
     return records
 
@@ -72,8 +71,9 @@ def plot_tradeoff(records: list[dict[str, Any]], title: str, stem: str | Path) -
             x = [p["after_acquisition_s_mean"] for p in points]
             y = [p[f"{key}_mean"] for p in points]
             spread = [p[f"{key}_std"] or 0.0 for p in points]
-            colour = COLOURS.get(name.split("@")[0])
-            ax.plot(x, y, marker="o", markersize=3, label=row_label(name), color=colour)
+            colour = points[0].get("color")   # None: matplotlib's next colour
+            line, = ax.plot(x, y, marker="o", markersize=3, label=points[0].get("label", name), color=colour)
+            colour = line.get_color()
             ax.fill_between(x, [a - s for a, s in zip(y, spread)], [a + s for a, s in zip(y, spread)],
                             alpha=0.2, color=colour, linewidth=0)
         ax.set_title(METRIC_HEADERS[key])

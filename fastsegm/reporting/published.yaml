@@ -69,13 +69,17 @@ full_matches_ours_after_s: {ycbv: 75, ho3d: 50}
 extraction_fps: {ycbv: {ours: 14.7}}
 stream_fps: 3
 
-# The per-dataset number of Minibootstrap batches of the paper (SPEC.md s6); used to pick the
-# benchmark configuration out of an n_B sweep when that value was run.
+# The per-dataset number of Minibootstrap batches of the paper; picks the benchmark configuration
+# out of an n_B sweep when the methods file gives no benchmark_n_B and that value was run.
 n_B:
   ycbv: {ours: 10, ours_serial: 8, oos: 15}
   ho3d: {ours: 12, ours_serial: 7, oos: 15}
 
-# Which paper table shows which rows, and in which order.
+# The paper's trade-off figure of each dataset (the report's figures are titled after them).
+figures: {ycbv: "Fig. 6", ho3d: "Fig. 7"}
+
+# Which paper table shows which rows, and in which order. Rows name the paper's methods (roles):
+# each shows the method of the methods file that plays it.
 tables:
   tab1_benchmark:       {paper: "Tab. I",   dataset: ycbv, title: "Benchmark on YCB-Video", rows: [full, output_layers, ours]}
   tab2_benchmark:       {paper: "Tab. II",  dataset: ho3d, title: "Benchmark on HO-3D", rows: [full, output_layers, ours]}

@@ -1,7 +1,9 @@
-"""`fastsegm report`: results/{run}/ -> paper_figures/{run}/{tables,figures,timings}/ and report.md.
+"""`fastsegm report`: the tidy tables of a run -> paper_figures/{run}/{tables,figures,timings}/ and report.md.
 
-`build_report` computes everything from the tidy files and writes it (atomic writes);
-`render_report` only turns the computed pieces into the Markdown text.
+`build_report` computes everything from what it is given (`Collected`: the rows of results.csv and
+timings.csv, via `tidy.load_tables`, or the files of a results folder, via `collect.collect`) and
+the methods file, and writes it (atomic writes); `render_report` only turns the computed pieces
+into the Markdown text.
 """
 
 from __future__ import annotations
@@ -15,13 +17,14 @@ from typing import Any, Mapping
 import yaml
 
 from fastsegm.atomic import write_text
-from fastsegm.reporting.cells import ResultSet, build_results, expected_trials
+from fastsegm.reporting.cells import ResultSet, build_results, expected_trials, role_view
 from fastsegm.reporting.claims import ClaimResult, evaluate_claims, load_claims_spec
-from fastsegm.reporting.collect import Collected, collect
-from fastsegm.reporting.figures import PAPER_FIGURE, plot_tradeoff, tradeoff_records
+from fastsegm.reporting.collect import Collected
+from fastsegm.reporting.figures import plot_tradeoff, tradeoff_records
+from fastsegm.reporting.methods import PAPER_HEAD, MethodTable
 from fastsegm.reporting.published import load_published, paper_dataset, paper_label, published_results
 from fastsegm.reporting.render import Table, to_csv, to_markdown, write_table
-from fastsegm.reporting.runs import join_runs
+from fastsegm.reporting.runs import Run, join_runs
 from fastsegm.reporting.tables import paper_tables, stream_table
 from fastsegm.reporting.timings import after_acquisition_table, extraction_fps_table, phase_table
 
@@ -33,6 +36,7 @@ class Report:
     out_dir: Path
     run: str | None
     collected: Collected
+    methods: MethodTable
     measured: ResultSet
     published: dict[str, Any]
     claims: list[ClaimResult]
@@ -51,60 +55,81 @@ def _stream_n_B(spec: Mapping[str, Any]) -> int:
     return 2
 
 
-def build_report(results_dir: str | os.PathLike, out_dir: str | os.PathLike, run: str | None = None,
-                 trials: int | None = None, n_B: Mapping[str, int] | None = None,
+def benchmark_n_B(runs: list[Run], methods: MethodTable,
+                  published: Mapping[str, Any]) -> dict[str, dict[str, tuple[int, str]]]:
+    """dataset -> method -> (n_B of its benchmark cell, where that comes from), for every method run.
+
+    The methods file's benchmark_n_B for the dataset first, else the paper's n_B of the method's
+    role on the dataset's real counterpart; methods with neither get none (the sweep's largest).
+    """
+    prefs: dict[str, dict[str, tuple[int, str]]] = {}
+    for dataset in sorted({r.meta["dataset"] for r in runs}):
+        paper_n_B = published.get("n_B", {}).get(paper_dataset(published, dataset) or "", {})
+        prefs[dataset] = {}
+        for method in sorted({r.meta["method"] for r in runs if r.meta["dataset"] == dataset}):
+            entry, role = methods.get(method), methods.role_of(method)
+            if entry is not None and dataset in entry.benchmark_n_B:
+                prefs[dataset][method] = (entry.benchmark_n_B[dataset], "the methods file's benchmark_n_B")
+            elif role in paper_n_B:
+                prefs[dataset][method] = (int(paper_n_B[role]), "the paper's setting")
+    return prefs
+
+
+def build_report(collected: Collected, out_dir: str | os.PathLike, methods: MethodTable,
+                 run: str | None = None, trials: int | None = None,
                  claims_path: str | os.PathLike | None = None,
                  published_path: str | os.PathLike | None = None) -> Report:
-    """Read every tidy file under `results_dir` and write the report under `out_dir`.
+    """Compute the report of `collected` and write it under `out_dir`.
 
-    run: keep only that run's files; trials: the expected trial count (default: the config, else the
-    most seen); n_B: method -> n_B of the benchmark cell when a sweep was run (default: the paper's
-    setting when it was run, else the largest). Raises FileNotFoundError / ValueError on bad input.
+    methods: the methods file (labels, order, colours, roles, benchmark n_B, trials). run: the run's
+    name for the title (default: the runs in the rows). trials: the expected trial count (default:
+    the methods file's, else the provenance's, else the most seen). Raises ValueError on bad input.
     """
     out = Path(out_dir)
-    collected = collect(results_dir, run)
     runs = join_runs(collected.metrics, collected.timings)
     published = load_published(published_path)
     spec = load_claims_spec(claims_path)
-    n_expected, source = expected_trials(collected.provenance, runs, trials)
+    if trials is None and methods.trials is not None:
+        n_expected, source = methods.trials, f"the methods file `{methods.where}`"
+    else:
+        n_expected, source = expected_trials(collected.provenance, runs, trials)
     datasets = sorted({r.meta["dataset"] for r in runs})
-    prefs = {d: {**published.get("n_B", {}).get(paper_dataset(published, d) or "", {}), **(n_B or {})}
-             for d in datasets}
-    measured = build_results(runs, n_expected, source, prefs, published["counterparts"])
+    measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published), methods.baselines)
     paper = published_results(published)
 
     files: list[str] = []
-    tables = paper_tables(measured, paper, published)
-    tables += [stream_table(d, measured, paper, published, n_B=_stream_n_B(spec)) for d in datasets]
+    tables = paper_tables(measured, paper, published, methods)
+    tables += [stream_table(d, measured, paper, published, methods, n_B=_stream_n_B(spec)) for d in datasets]
     for table in tables:
         files += [str(p.relative_to(out)) for p in write_table(table, out / "tables").values()]
-    timing_tables = [phase_table(runs, n_expected), extraction_fps_table(collected.timings, published),
-                     after_acquisition_table(runs, n_expected)]
+    timing_tables = [phase_table(runs, n_expected, methods),
+                     extraction_fps_table(collected.timings, published, methods),
+                     after_acquisition_table(runs, n_expected, methods)]
     for table in timing_tables:
         write_text(out / "timings" / f"{table.name}.csv", to_csv(table))
         files.append(f"timings/{table.name}.csv")
 
     figures: dict[str, list[str]] = {}
     for dataset in datasets:
-        records = tradeoff_records(measured, dataset)
+        records = tradeoff_records(measured, dataset, methods)
         if not records:
             continue
         stem = out / "figures" / f"tradeoff_{dataset}"
         data = Table(stem.name, "", list(records[0]), [], records)
         write_text(stem.with_suffix(".csv"), to_csv(data))
-        fig = PAPER_FIGURE.get(paper_dataset(published, dataset) or "", "Fig. 6/7")
+        fig = published.get("figures", {}).get(paper_dataset(published, dataset) or "", "Fig. 6/7")
         paths = plot_tradeoff(records, f"{dataset}: mAPs vs time after acquisition (as {fig})", stem)
         figures[dataset] = [str(p.relative_to(out)) for p in paths] + [str(stem.with_suffix('.csv').relative_to(out))]
         files += figures[dataset]
 
-    claims = evaluate_claims(measured, spec, datasets)
+    claims = evaluate_claims(role_view(measured, methods.role_cell, methods.sort_key), spec, datasets)
     paper_claims = evaluate_claims(paper, spec)
     claim_rows = [{"dataset": c.dataset, "claim": c.claim, "status": c.status, "check": k.description,
                    "check_status": k.status, "numbers": k.numbers} for c in claims for k in c.checks]
     write_text(out / "claims.csv", to_csv(Table("claims", "", [], [], claim_rows)))
     files.append("claims.csv")
-    report = Report(out, run, collected, measured, published, claims, paper_claims, tables, timing_tables,
-                    figures, files)
+    report = Report(out, run, collected, methods, measured, published, claims, paper_claims, tables,
+                    timing_tables, figures, files)
     write_text(out / "report.md", render_report(report, spec))
     return report
 
@@ -112,8 +137,9 @@ def build_report(results_dir: str | os.PathLike, out_dir: str | os.PathLike, run
 def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
     paper_status = {(c.dataset, c.claim): c.status for c in report.paper_claims}
     tol = spec["tolerance"]
-    lines = ["## Claims (SPEC.md s11)", "",
-             f"Decided from this run's numbers with the checks of `{spec['where']}`; "
+    lines = ["## Claims", "",
+             f"The paper's claims, decided from this run's numbers with the checks of `{spec['where']}`, "
+             f"each on the methods that play the paper's ones (protocols with the {PAPER_HEAD} head, the baselines); "
              f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}). "
              "The last column gives the verdict of the same checks on the paper's numbers of the real counterpart.", ""]
     for claim in spec["claims"]:
@@ -134,7 +160,7 @@ def _provenance_section(collected: Collected) -> list[str]:
     lines = ["## Provenance", ""]
     records = collected.provenance
     if not records:
-        return lines + [f"No provenance file (provenance.json) under `{collected.root}`."]
+        return lines + [f"No provenance record with {collected.source} (`fastsegm report --provenance FILE`)."]
     primary = min(records, key=lambda r: (len(Path(r["path"]).parts), r["path"]))
     revisions = sorted({str(r.get("git_revision")) for r in records})
     devices = sorted({str(r.get("device")) for r in records})
@@ -160,8 +186,8 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
     datasets = sorted(m.cells)
     now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     lines = [f"# fastsegm report: run {report.run or ', '.join(sorted({str(x['meta']['run']) for x in report.collected.metrics}))}",
-             "", f"Generated by `fastsegm report` at {now} from `{report.collected.root}`: "
-             f"{len(report.collected.metrics)} metrics files, {len(report.collected.timings)} timing rows, "
+             "", f"Generated by `fastsegm report` at {now} from {report.collected.source}: "
+             f"{len(report.collected.metrics)} scored models, {len(report.collected.timings)} timing rows, "
              f"{len(report.collected.provenance)} provenance records. Every number below is read from those files.", ""]
     lines += ["## Summary of the claims", ""]
     ids = [c["id"] for c in spec["claims"]]
@@ -172,7 +198,10 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
     lines += ["## Inputs", "",
               "- datasets: " + ", ".join(f"{d} (compared with the paper's numbers on {paper_label(report.published, d)})"
                                 for d in datasets),
-              f"- expected trials per configuration: {m.n_expected} ({m.trials_source})"]
+              f"- expected trials per configuration: {m.n_expected} ({m.trials_source})",
+              f"- methods (from `{report.methods.where}`, in table order; a method plays the paper's method "
+              f"of its protocol when its head is {PAPER_HEAD}, of its baseline always, and only those decide claims):", ""]
+    lines += [to_markdown(_methods_table(report)).rstrip(), ""]
     flagged = [(d, c) for d in datasets for c in m.cells[d].values() if c.missing_trials]
     flagged += [(d, p) for d in datasets for pts in m.curves.get(d, {}).values() for p in pts if p.missing_trials]
     if flagged:
@@ -180,11 +209,11 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
         lines += [f"  - {d} {c.name} {_point(c)}: {c.trials_label()}" for d, c in flagged]
     else:
         lines.append("- missing trials: none")
-    lines += ["- how the report reads the files: a timing row joins a metrics file on run, dataset, method, "
-              "variant, trial, and on seed / n_B / budget_s / shuffle where the row sets them (an empty field "
+    lines += ["- how the report reads the files: a timing row joins a scored model on run, dataset, method, "
+              "variant, trial, and on head / seed / n_B / budget_s / shuffle where the row sets them (an empty field "
               "is a phase shared by the trial's runs, e.g. one extraction for the whole n_B sweep). The benchmark "
-              "configuration of a method is its run without a time budget; in an n_B sweep, the paper's n_B "
-              "when it was run, else the largest (override: `--n-B METHOD=N`).",
+              "configuration of a method is its run without a time budget; in an n_B sweep, the methods file's "
+              "`benchmark_n_B` for the dataset, else the paper's n_B when it was run, else the largest.",
               "- std: population std (ddof = 0) over trials, in every table.", ""]
 
     lines += ["## Tables", ""]
@@ -207,6 +236,19 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
     lines += _claims_section(report, spec) + [""]
     lines += _provenance_section(report.collected) + [""]
     return "\n".join(lines)
+
+
+def _methods_table(report: Report) -> Table:
+    """Name, label, what it runs, head and the paper method it plays, of each method in the tables."""
+    listed = [m.name for m in report.methods.methods]
+    seen = sorted({str(x["meta"]["method"]) for x in report.collected.metrics} - set(listed))
+    rows = []
+    for name in listed + seen:
+        entry = report.methods.get(name)
+        runs = f"{entry.kind} {entry.target}" if entry else "— (not in the methods file)"
+        head = (entry.head or (PAPER_HEAD if entry.kind == "protocol" else "—")) if entry else "—"
+        rows.append([name, report.methods.label(name), runs, head, report.methods.role_of(name) or "none"])
+    return Table("methods", "", ["Method", "Label", "Runs", "Head", "Plays the paper's"], rows, [])
 
 
 def _point(cell: Any) -> str:

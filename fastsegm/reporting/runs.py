@@ -1,9 +1,10 @@
 """One record per measured run: a metrics file joined with its timing rows.
 
-Join rule: a timing row belongs to a metrics file when run, dataset, method, variant and trial are
-equal, and each of seed, n_B, budget_s, shuffle is equal or empty in the row. An empty field marks a
-phase shared by several runs of a trial, e.g. the one extraction that serves the whole n_B sweep
-(SPEC.md s6). Per phase the most specific row wins, so a run-wide row never adds to a per-budget one.
+Join rule (the only one: `fastsegm tabulate` and the report both call `join_runs`): a timing row
+belongs to a metrics file when run, dataset, method, variant and trial are equal, and each of head,
+seed, n_B, budget_s, shuffle is equal or empty in the row. An empty field marks a phase shared by
+several runs of a trial, e.g. the one extraction that serves the whole n_B sweep. Per phase the
+most specific row wins, so a run-wide row never adds to a per-budget one.
 
 Train Time = sum of a run's phases; time after acquisition = the sum without the phases absorbed
 in data acquisition (`extraction`, `store_features`), the stream setting of Sec. VII.
@@ -20,7 +21,7 @@ from fastsegm.reporting.collect import METRIC_KEYS
 #: Phases that run while the images are acquired, so the stream setting does not wait for them.
 ACQUISITION_PHASES = ("extraction", "store_features")
 IDENTITY_FIELDS = ("run", "dataset", "method", "variant", "trial")
-SHARED_FIELDS = ("seed", "n_B", "budget_s", "shuffle")
+SHARED_FIELDS = ("head", "seed", "n_B", "budget_s", "shuffle")
 
 
 @dataclasses.dataclass

@@ -10,22 +10,30 @@ from collections import defaultdict
 from typing import Any, Mapping
 
 from fastsegm.reporting.cells import Stat, cell_name
+from fastsegm.reporting.methods import MethodTable
 from fastsegm.reporting.render import Table
 from fastsegm.reporting.runs import ACQUISITION_PHASES, Run
-from fastsegm.reporting.tables import format_stat, row_label
+from fastsegm.reporting.tables import format_stat
 
-CONFIG_FIELDS = ("method", "variant", "n_B", "budget_s", "shuffle")
+CONFIG_FIELDS = ("method", "head", "variant", "n_B", "budget_s", "shuffle")
 #: Phases that pass over the images, whose images per second are worth reporting.
 PASS_PHASES = ("extraction", "extraction_serial", "store_features")
 PHASE_ORDER = ("extraction", "extraction_serial", "statistics", "rpn", "detection", "segmentation",
                "store_features", "finetune")
 
 
-def _by_config(runs: list[Run]) -> dict[tuple, list[Run]]:
+def _by_config(runs: list[Run], methods: MethodTable) -> dict[tuple, list[Run]]:
+    """Runs grouped by dataset and configuration; datasets sorted, methods in the methods file's order."""
     groups: dict[tuple, list[Run]] = defaultdict(list)
     for run in runs:
-        groups[(run.meta["dataset"],) + tuple(run.meta[f] for f in CONFIG_FIELDS)].append(run)
-    return dict(sorted(groups.items(), key=lambda kv: tuple("" if v is None else str(v) for v in kv[0])))
+        groups[(run.meta["dataset"],) + tuple(run.meta.get(f) for f in CONFIG_FIELDS)].append(run)
+
+    def order(item: tuple[tuple, list[Run]]) -> tuple:
+        key, group = item
+        return (key[0], methods.sort_key(cell_name(group[0].meta)),
+                tuple("" if v is None else str(v) for v in key[1:]))
+
+    return dict(sorted(groups.items(), key=order))
 
 
 def _config_cells(key: tuple) -> dict[str, Any]:
@@ -36,10 +44,10 @@ def _stat_columns(prefix: str, stat: Stat) -> dict[str, Any]:
     return {f"{prefix}_mean": stat.mean, f"{prefix}_std": stat.std, f"{prefix}_n": stat.n}
 
 
-def phase_table(runs: list[Run], n_expected: int | None) -> Table:
+def phase_table(runs: list[Run], n_expected: int | None, methods: MethodTable) -> Table:
     """Seconds per phase of every configuration (the phases its runs have, in pipeline order)."""
     records, rows = [], []
-    for key, group in _by_config(runs).items():
+    for key, group in _by_config(runs, methods).items():
         phases: list[str] = []
         for run in group:
             phases.extend(p for p in run.phases if p not in phases)
@@ -50,7 +58,7 @@ def phase_table(runs: list[Run], n_expected: int | None) -> Table:
                       **_stat_columns("seconds", stat), "n_expected": n_expected,
                       "absorbed_in_acquisition": phase in ACQUISITION_PHASES}
             records.append(record)
-            rows.append([key[0], row_label(record["cell"]), _point(record), phase,
+            rows.append([key[0], methods.label(record["cell"]), _point(record), phase,
                          format_stat(stat, 2), f"{stat.n}" + (f" of {n_expected}" if n_expected else "")])
     return Table("phases", "Seconds per phase", ["Dataset", "Method", "Point", "Phase", "Seconds", "Trials"],
                  rows, records, ["Mean ± population std (ddof = 0) over trials."])
@@ -62,11 +70,13 @@ def _point(record: Mapping[str, Any]) -> str:
     return f"n_B = {record['n_B']}" if record.get("n_B") is not None else "—"
 
 
-def extraction_fps_table(timings: list[dict[str, Any]], published: Mapping[str, Any]) -> Table:
+def extraction_fps_table(timings: list[dict[str, Any]], published: Mapping[str, Any],
+                         methods: MethodTable) -> Table:
     """Images per second of each pass over the images (extraction, Serial's 2nd pass, stored maps).
 
     Read from the raw timing rows (a shared extraction counts once per trial, not once per n_B);
-    rows without n_images are skipped. The paper's 14.7 FPS (YCB-Video, Ours) is printed beside.
+    rows without n_images are skipped. The paper's frame rate of the method's role (YCB-Video, Ours:
+    14.7 FPS) is printed beside.
     """
     groups: dict[tuple, list[float]] = defaultdict(list)
     seen: set[tuple] = set()
@@ -80,15 +90,20 @@ def extraction_fps_table(timings: list[dict[str, Any]], published: Mapping[str, 
         seen.add(trial_key)
         groups[(row["dataset"], row["method"], row["variant"], row["phase"])].append(row["n_images"] / row["seconds"])
     records, rows = [], []
-    for (dataset, method, variant, phase), values in sorted(groups.items(), key=lambda kv: str(kv[0])):
+    def order(item: tuple[tuple, list[float]]) -> tuple:
+        (dataset, method, variant, phase), _ = item
+        return (dataset, methods.sort_key(method if variant is None else f"{method}@{variant}"), phase)
+
+    for (dataset, method, variant, phase), values in sorted(groups.items(), key=order):
         stat = Stat.of(values)
         real = published["counterparts"].get(dataset)
-        paper_fps = published.get("extraction_fps", {}).get(real, {}).get(method) if phase == "extraction" else None
+        role = methods.role_of(method) if variant is None else None
+        paper_fps = published.get("extraction_fps", {}).get(real, {}).get(role) if phase == "extraction" else None
         records.append({"dataset": dataset, "method": method, "variant": variant, "phase": phase,
                         **_stat_columns("fps", stat), "paper_fps": paper_fps,
                         "paper_dataset": real if paper_fps is not None else None,
                         "stream_fps_paper": published.get("stream_fps")})
-        rows.append([dataset, row_label(method if variant is None else f"{method}@{variant}"), phase,
+        rows.append([dataset, methods.label(method if variant is None else f"{method}@{variant}"), phase,
                      format_stat(stat, 1), "—" if paper_fps is None else f"{paper_fps:g} ({real})"])
     notes = ["Images per second of the pass (n_images / seconds), mean ± population std over trials.",
              f"The paper's training stream arrives at {published.get('stream_fps')} FPS; a pass faster than "
@@ -97,10 +112,10 @@ def extraction_fps_table(timings: list[dict[str, Any]], published: Mapping[str, 
                  rows, records, notes)
 
 
-def after_acquisition_table(runs: list[Run], n_expected: int | None) -> Table:
+def after_acquisition_table(runs: list[Run], n_expected: int | None, methods: MethodTable) -> Table:
     """Train Time and time after acquisition (the stream setting) of every configuration."""
     records, rows = [], []
-    for key, group in _by_config(runs).items():
+    for key, group in _by_config(runs, methods).items():
         train = Stat.of(run.train_time_s for run in group)
         after = Stat.of(run.after_acquisition_s for run in group)
         segm = Stat.of(run.metrics["mAP50_segm"] for run in group)
@@ -109,7 +124,7 @@ def after_acquisition_table(runs: list[Run], n_expected: int | None) -> Table:
                   **_stat_columns("mAP50_segm", segm), "n_expected": n_expected,
                   "trials_with_metrics": len({run.meta["trial"] for run in group})}
         records.append(record)
-        rows.append([key[0], row_label(record["cell"]), _point(record), format_stat(train, 1),
+        rows.append([key[0], methods.label(record["cell"]), _point(record), format_stat(train, 1),
                      format_stat(after, 1), format_stat(segm, 2),
                      f"{record['trials_with_metrics']}" + (f" of {n_expected}" if n_expected else "")])
     notes = ["Train Time = all phases; time after acquisition = all phases but "

@@ -159,6 +159,19 @@ def test_one_epoch_snapshot_is_the_one_epoch_run(runs, micro_data, pretrained, t
     assert float(rows[0]["seconds"]) == pytest.approx(runs["output_layers"].state.epoch_rows[0]["train_seconds"])
 
 
+@pytest.mark.parametrize("baseline", BASELINES)
+def test_models_index_lists_the_selected_model_and_the_snapshot(runs, baseline):
+    from fastsegm.model_index import read_models_index
+
+    folder = runs[baseline].model_path.parent
+    entries = read_models_index(folder / "models.json")
+    assert [(e["name"], e["file"], e["model_kind"]) for e in entries] == \
+        [("model", "model.pt", "finetuned"), ("one_epoch", "one_epoch.pt", "finetuned")]
+    assert entries[0]["meta"] == json.loads((folder / "meta.json").read_text())
+    assert entries[1]["meta"] == json.loads((folder / "one_epoch.meta.json").read_text())
+    assert entries[0]["meta"]["method"] == baseline and entries[0]["meta"]["head"] is None
+
+
 def test_shuffled_epochs_differ_and_repeat_with_the_seed(runs):
     steps = runs["output_layers"].step_losses
     first = [s["indices"][0] for s in steps[:10]]
@@ -198,6 +211,11 @@ def test_time_budgets_save_models_and_stop_at_the_last(micro_data, pretrained, t
     assert all(r["phase"] == "finetune" for r in rows)
     metadata = load_model_file(tmp_path / "model.pt", "finetuned").metadata
     assert metadata["meta"]["budget_s"] == budgets[-1] and metadata["epoch"] is None
+    from fastsegm.model_index import read_models_index
+
+    entries = read_models_index(tmp_path / "models.json")
+    assert [e["name"] for e in entries] == ["model", "budget_0.15s", "budget_0.3s"]
+    assert [e["meta"]["budget_s"] for e in entries] == [0.3, 0.15, 0.3]
 
 
 class _Interrupting:

@@ -72,14 +72,15 @@ def test_finetune_and_predict_commands(micro_data, pretrained, tmp_path, capsys)
     code = main(["-q", "finetune", "--baseline", "output_layers", "--model", str(pretrained),
                  "--dataset", "synth_ycbv", "--root", str(micro_data["root"]), "--train", str(micro_data["train"]),
                  "--val", str(micro_data["val"]), "--out", str(out), "--config", str(config), "--trial", "2",
-                 "--run", "micro", "--variant", "one_epoch", "--no-shuffle", "--threads", "1"])
+                 "--run", "micro", "--variant", "one_epoch", "--no-shuffle", "--threads", "1",
+                 "--method", "output_layers_lr2"])
     assert code == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["epoch"] == 1
     metadata = load_model_file(out / "model.pt", "finetuned").metadata
     assert metadata["seed"] == 2 and metadata["warmup_iterations"] == 2
-    assert metadata["meta"] == {"run": "micro", "dataset": "synth_ycbv", "method": "output_layers",
-                                "variant": "one_epoch", "trial": 2, "seed": 2, "n_B": None,
+    assert metadata["meta"] == {"run": "micro", "dataset": "synth_ycbv", "method": "output_layers_lr2",
+                                "head": None, "variant": "one_epoch", "trial": 2, "seed": 2, "n_B": None,
                                 "budget_s": None, "shuffle": False}
     assert metadata["classes"]["1"] == "101_checkered_disc"
     assert main(["-q", "export-gt", "--dataset", "synth_ycbv", "--root", str(micro_data["root"]),
@@ -90,6 +91,45 @@ def test_finetune_and_predict_commands(micro_data, pretrained, tmp_path, capsys)
     metrics = evaluate(tmp_path / "gt.json", tmp_path / "p.json", coco=False, progress=False,
                        meta=json.loads((out / "meta.json").read_text()))
     assert metrics["meta"]["variant"] == "one_epoch" and metrics["num_images"] == 6
+    # The whole folder in one process: the same records as the one-model call.
+    assert main(["-q", "predict", "--models", str(out / "models.json"), "--dataset", "synth_ycbv",
+                 "--root", str(micro_data["root"]), "--split", str(micro_data["test"]),
+                 "--out-dir", str(tmp_path / "predictions"), "--batch-size", "2"]) == 0
+    assert [p.name for p in (tmp_path / "predictions").iterdir()] == ["model.json"]
+    assert (tmp_path / "predictions" / "model.json").read_bytes() == (tmp_path / "p.json").read_bytes()
+
+
+def test_predict_index_mixes_kinds_and_refuses_a_mislabelled_file(kernel_heads, micro_data, pretrained, tmp_path):
+    """Kernel heads and a fine-tuned model listed together; a file of another kind than listed."""
+    import shutil
+
+    from fastsegm.baselines import build_target_model
+    from fastsegm.baselines.outputs import save_finetuned
+    from fastsegm.model_index import model_entry, write_models_index
+    from fastsegm.predict import predict_index, predict_split
+
+    named, _ = kernel_heads
+    folder = tmp_path / "models"
+    folder.mkdir()
+    for name in ("a.pt", "b.pt"):
+        shutil.copy(named, folder / name)
+    model, _, record = build_target_model(pretrained, 8, seed=0)
+    save_finetuned(folder / "model.pt", model, {"preset": record, "meta": {"method": "full"}})
+    write_models_index(folder, [model_entry(folder, folder / "a.pt", "kernel_heads", {"method": "ours"}),
+                                model_entry(folder, folder / "model.pt", "finetuned", {"method": "full"}),
+                                model_entry(folder, folder / "b.pt", "kernel_heads", {"method": "ours"})])
+    summary = predict_index(folder / "models.json", "synth_ycbv", micro_data["root"], micro_data["test"],
+                            tmp_path / "p", device="cpu", progress=False)
+    assert list(summary) == ["a", "model", "b"] and summary["model"]["kind"] == "finetuned"
+    for name in ("a", "model"):
+        predict_split(folder / f"{name}.pt", "synth_ycbv", micro_data["root"], micro_data["test"],
+                      tmp_path / f"{name}_alone.json", device="cpu", progress=False)
+        assert (tmp_path / "p" / f"{name}.json").read_bytes() == (tmp_path / f"{name}_alone.json").read_bytes()
+    assert (tmp_path / "p" / "b.json").read_bytes() == (tmp_path / "p" / "a.json").read_bytes()
+    write_models_index(folder, [model_entry(folder, folder / "model.pt", "kernel_heads", {"method": "x"})])
+    with pytest.raises(ValueError, match=r"model.pt.*finetuned"):
+        predict_index(folder / "models.json", "synth_ycbv", micro_data["root"], micro_data["test"],
+                      tmp_path / "q", device="cpu", progress=False)
 
 
 def test_predictions_match_torchvision_inference(micro_data, pretrained, tmp_path):

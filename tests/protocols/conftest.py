@@ -36,6 +36,7 @@ class MicroData:
     root: Path
     splits: Path
     method_config: Path
+    pretrain_config: Path
     pretrained: Path
     random_init: Path
 
@@ -52,32 +53,40 @@ def run_cli(*argv: str) -> None:
     assert code == 0, f"fastsegm {' '.join(map(str, argv))} exited with {code}"
 
 
-@pytest.fixture(scope="session")
-def micro(tmp_path_factory) -> MicroData:
+def build_micro(base: Path, seed: int = 0) -> MicroData:
+    """Write the micro data sets, their splits and both networks under `base`; returns their paths.
+
+    `seed` seeds the pre-training and the random twin's weights (benchmarks/micro_margins.py
+    varies it to measure the spread of the end-to-end margins). Runs at torch's current threads.
+    """
     import yaml
 
+    root, splits = base / "data", base / "splits"
+    run_cli("synth", "--scale", "micro", "--out", root, "--only", "synth_feature,synth_ycbv")
+    for name in ("synth_feature", "synth_ycbv"):
+        run_cli("splits", "--dataset", name, "--root", root / name, "--out", splits / name)
+    pretrain_config = base / "pretrain.yaml"
+    pretrain_config.write_text(yaml.safe_dump({
+        "iterations": MICRO_PRETRAIN_ITERATIONS, "batch_size": 2, "warmup_iterations": 10,
+        "checkpoint_every": 1000, "preset_options": MICRO_PRESET_OPTIONS}))
+    pretrained = base / "pretrained.pt"
+    run_cli("pretrain", "--dataset", "synth_feature", "--root", root / "synth_feature",
+            "--split", splits / "synth_feature" / "train.txt", "--config", pretrain_config,
+            "--out", pretrained, "--seed", seed)
+    method_config = base / "method_micro.yaml"
+    method_config.write_text(yaml.safe_dump(MICRO_METHOD_CONFIG))
+    random_init = write_random_init(pretrained, base / "random_init.pt", seed=seed)
+    return MicroData(root, splits, method_config, pretrain_config, pretrained, random_init)
+
+
+@pytest.fixture(scope="session")
+def micro(tmp_path_factory) -> MicroData:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        base = tmp_path_factory.mktemp("protocols_micro")
-        root, splits = base / "data", base / "splits"
-        run_cli("synth", "--scale", "micro", "--out", root, "--only", "synth_feature,synth_ycbv")
-        for name in ("synth_feature", "synth_ycbv"):
-            run_cli("splits", "--dataset", name, "--root", root / name, "--out", splits / name)
-        pretrain_config = base / "pretrain.yaml"
-        pretrain_config.write_text(yaml.safe_dump({
-            "iterations": MICRO_PRETRAIN_ITERATIONS, "batch_size": 2, "warmup_iterations": 10,
-            "checkpoint_every": 1000, "preset_options": MICRO_PRESET_OPTIONS}))
-        pretrained = base / "pretrained.pt"
-        run_cli("pretrain", "--dataset", "synth_feature", "--root", root / "synth_feature",
-                "--split", splits / "synth_feature" / "train.txt", "--config", pretrain_config,
-                "--out", pretrained, "--seed", "0")
-        method_config = base / "method_micro.yaml"
-        method_config.write_text(yaml.safe_dump(MICRO_METHOD_CONFIG))
-        random_init = write_random_init(pretrained, base / "random_init.pt")
+        return build_micro(tmp_path_factory.mktemp("protocols_micro"))
     finally:
         torch.set_num_threads(threads)
-    return MicroData(root, splits, method_config, pretrained, random_init)
 
 
 @pytest.fixture(autouse=True)

@@ -18,32 +18,41 @@ from .conftest import run_cli
 PROTOCOLS = ("ours", "ours_serial", "oos")
 #: Points of mAP50 segm the pre-trained features must win by (measured: 21-28 against 1-5).
 MARGIN = 10.0
+#: The split the protocols are scored on.
+EVAL_SPLIT = "test"
 
 
-def _train_predict_evaluate(micro, tmp_path, protocol: str, model, tag: str, cache=None) -> dict:
+def _train(micro, tmp_path, protocol: str, model, tag: str, cache=None):
     out = tmp_path / f"{tag}_{protocol}"
     args = ["train", "--protocol", protocol, "--model", model, "--dataset", "synth_ycbv",
             "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "train"),
             "--config", micro.method_config, "--trial", "0", "--seed", "0", "--n-b", "2,3",
             "--out", out, "--run", "micro"]
     run_cli(*args, *(["--cache", cache] if cache else []))
-    gt = tmp_path / "gt_test.json"
+    return out
+
+
+def _predict_evaluate(micro, tmp_path, out, split_name: str, split) -> dict:
+    gt = tmp_path / f"gt_{split_name}.json"
     if not gt.exists():
         run_cli("export-gt", "--dataset", "synth_ycbv", "--root", micro.data("synth_ycbv"),
-                "--split", micro.split("synth_ycbv", "test"), "--out", gt)
-    pred, metrics = out / "pred_nB3.json", out / "metrics_nB3.json"
+                "--split", split, "--out", gt)
+    pred, metrics = out / f"pred_nB3_{split_name}.json", out / f"metrics_nB3_{split_name}.json"
     run_cli("predict", "--model", out / "model_nB3.pt", "--dataset", "synth_ycbv",
-            "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "test"), "--out", pred)
+            "--root", micro.data("synth_ycbv"), "--split", split, "--out", pred)
     meta = load_model_file(out / "model_nB3.pt").metadata["metadata"]["meta"]
     meta_file = out / "meta_nB3.json"  # written by `fastsegm train` beside the model
     assert json.loads(meta_file.read_text()) == meta
     run_cli("evaluate", "--gt", gt, "--pred", pred, "--out", metrics, "--meta-json", meta_file, "--no-coco")
-    return {"out": out, "metrics": json.loads(metrics.read_text())}
+    return json.loads(metrics.read_text())
 
 
-@pytest.fixture(scope="module")
-def results(micro, tmp_path_factory):
-    tmp_path = tmp_path_factory.mktemp("end_to_end")
+def run_end_to_end(micro, tmp_path, eval_splits: dict) -> dict:
+    """Every protocol on both networks of `micro`, scored on each of `eval_splits` (name -> split file).
+
+    Returns (network, protocol) -> {"out": the train folder, "metrics": {split name: metrics JSON}},
+    network being "pretrained" or "random". benchmarks/micro_margins.py runs this same function.
+    """
     # `fastsegm extract` first: Ours' training then reuses that cache instead of extracting again.
     cache = tmp_path / "ours_cache"
     run_cli("extract", "--model", micro.pretrained, "--dataset", "synth_ycbv",
@@ -52,10 +61,19 @@ def results(micro, tmp_path_factory):
             "--seed", "0")
     found = {}
     for protocol in PROTOCOLS:
-        found[("pretrained", protocol)] = _train_predict_evaluate(
-            micro, tmp_path, protocol, micro.pretrained, "pretrained", cache if protocol == "ours" else None)
-        found[("random", protocol)] = _train_predict_evaluate(micro, tmp_path, protocol, micro.random_init, "random")
+        for network, model in (("pretrained", micro.pretrained), ("random", micro.random_init)):
+            out = _train(micro, tmp_path, protocol, model, network,
+                         cache if protocol == "ours" and network == "pretrained" else None)
+            found[(network, protocol)] = {"out": out, "metrics": {
+                name: _predict_evaluate(micro, tmp_path, out, name, split) for name, split in eval_splits.items()}}
     return found
+
+
+@pytest.fixture(scope="module")
+def results(micro, tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("end_to_end")
+    found = run_end_to_end(micro, tmp_path, {EVAL_SPLIT: micro.split("synth_ycbv", EVAL_SPLIT)})
+    return {key: {"out": value["out"], "metrics": value["metrics"][EVAL_SPLIT]} for key, value in found.items()}
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)

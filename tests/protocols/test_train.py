@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import torch
 
 from fastsegm.cli import main
 from fastsegm.features.cache import load_cache
-from fastsegm.heads import load_online_modules
+from fastsegm.heads import RidgeHead, load_online_modules
+from fastsegm.model_index import read_models_index
 from fastsegm.models.model_file import load_model_file
-from fastsegm.protocols.train import sha256_file, train_protocol
+from fastsegm.protocols.train import head_label, sha256_file, train_protocol
 from fastsegm.timing import TIMING_COLUMNS, read_timing_csv
 
 N_B = [2, 3]
@@ -41,8 +44,8 @@ def test_ours_extracts_once_for_the_whole_sweep(trained, micro):
     assert len(extraction) == 1 and extraction[0]["n_B"] == "" and int(extraction[0]["n_images"]) == 10
     for n_B in ("2", "3"):
         assert {r["phase"] for r in rows if r["n_B"] == n_B} == {"statistics", "rpn", "detection", "segmentation"}
-    assert {(r["run"], r["dataset"], r["method"], r["variant"], r["trial"], r["seed"], r["shuffle"]) for r in rows} \
-        == {("micro", "synth_ycbv", "ours", "", "0", "0", "True")}
+    assert {(r["run"], r["dataset"], r["method"], r["head"], r["variant"], r["trial"], r["seed"], r["shuffle"])
+            for r in rows} == {("micro", "synth_ycbv", "ours", "falkon", "", "0", "0", "True")}
     assert [p.name for p in (out / "cache").iterdir()] == ["extraction_rpn-detection-segmentation"]
     with open(out / "timing.csv", encoding="utf-8") as handle:
         assert handle.readline().strip().split(",") == list(TIMING_COLUMNS)
@@ -52,7 +55,8 @@ def test_model_files_carry_what_predict_and_report_need(trained, micro):
     out, paths = trained["ours"]
     model_file = load_model_file(paths[1], expected_kind="kernel_heads")
     metadata = model_file.metadata["metadata"]
-    assert metadata["meta"] == {"run": "micro", "dataset": "synth_ycbv", "method": "ours", "variant": None,
+    assert metadata["meta"] == {"run": "micro", "dataset": "synth_ycbv", "method": "ours", "head": "falkon",
+                                "variant": None,
                                 "trial": 0, "seed": 0, "n_B": 3, "budget_s": None, "shuffle": True}
     assert metadata["pretrained_model"] == str(micro.pretrained)
     assert metadata["pretrained_sha256"] == sha256_file(micro.pretrained)
@@ -122,6 +126,68 @@ def test_no_shuffle_variant_is_labelled_and_changes_the_negatives(micro, tmp_pat
     assert any(not torch.equal(shuffled[name], unshuffled[name]) for name in shuffled if "classifier" in name)
 
 
+def test_models_index_lists_every_model_with_its_meta(trained):
+    for protocol, (out, paths) in trained.items():
+        entries = read_models_index(out / "models.json")
+        assert [e["path"] for e in entries] == paths and [e["name"] for e in entries] == ["model_nB2", "model_nB3"]
+        for entry, n_B in zip(entries, N_B):
+            assert entry["model_kind"] == "kernel_heads" and entry["file"] == f"model_nB{n_B}.pt"
+            assert entry["meta"] == json.loads((out / f"meta_nB{n_B}.json").read_text())
+            assert entry["meta"]["method"] == protocol and entry["meta"]["n_B"] == n_B
+
+
+def test_method_head_and_variant_are_recorded(micro, tmp_path, trained):
+    out = tmp_path / "ridge"
+    (path,) = _train(micro, out, n_B=[2], cache_dir=trained["ours"][0] / "cache", method="ours_ridge",
+                     head="ridge", variant="probe", shuffle=False)
+    metadata = load_model_file(path).metadata["metadata"]
+    assert {k: metadata["meta"][k] for k in ("method", "head", "variant", "shuffle")} == \
+        {"method": "ours_ridge", "head": "ridge", "variant": "probe", "shuffle": False}
+    assert metadata["protocol"] == "ours" and metadata["config"]["heads"]["rpn"]["classifier"] == "ridge"
+    modules = load_online_modules(path)
+    assert all(isinstance(c, RidgeHead) for m in (modules.rpn, modules.detection, modules.segmentation)
+               for c in m.classifiers.values())
+    assert {(r["method"], r["head"], r["variant"]) for r in _rows(out)} == {("ours_ridge", "ridge", "probe")}
+    assert read_models_index(out / "models.json")[0]["meta"]["head"] == "ridge"
+
+
+def test_head_label_names_mixed_heads():
+    heads = {"rpn": {"classifier": "ridge"}, "detection": {"classifier": "falkon"},
+             "segmentation": {"classifier": "falkon"}}
+    assert head_label(heads, ("detection", "segmentation")) == "falkon"
+    assert head_label(heads, ("rpn", "detection", "segmentation")) == "rpn=ridge,detection=falkon,segmentation=falkon"
+
+
+def test_shared_prediction_equals_each_model_alone(trained, micro, tmp_path):
+    from fastsegm.predict import predict_index, predict_split
+
+    test = micro.split("synth_ycbv", "test")
+    for protocol, (out, paths) in trained.items():
+        summary = predict_index(out / "models.json", "synth_ycbv", micro.data("synth_ycbv"), test,
+                                tmp_path / protocol, device="cpu", progress=False)
+        assert list(summary) == ["model_nB2", "model_nB3"]
+        for path in paths:
+            alone = tmp_path / f"{protocol}_{path.stem}_alone.json"
+            predict_split(path, "synth_ycbv", micro.data("synth_ycbv"), test, alone, device="cpu", progress=False)
+            shared = tmp_path / protocol / f"{path.stem}.json"
+            assert shared.read_bytes() == alone.read_bytes(), (protocol, path.name)
+            assert summary[path.stem]["detections"] == len(json.loads(alone.read_text())) > 0
+
+
+def test_predict_models_command(trained, micro, tmp_path, capsys):
+    out, _ = trained["oos"]
+    common = ["-q", "predict", "--dataset", "synth_ycbv", "--root", str(micro.data("synth_ycbv")),
+              "--split", str(micro.split("synth_ycbv", "test")), "--threads", "1"]
+    assert main([*common, "--models", str(out / "models.json"), "--out-dir", str(tmp_path / "p")]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["model_nB2.json", "model_nB3.json"]
+    assert summary["model_nB3"]["kind"] == "kernel_heads"
+    assert main([*common, "--models", str(out / "models.json"), "--out", str(tmp_path / "x.json")]) == 2
+    assert "give --out-dir (not --out)" in capsys.readouterr().err
+    assert main([*common, "--models", str(tmp_path / "missing.json"), "--out-dir", str(tmp_path / "q")]) == 2
+    assert "missing.json does not exist" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("change, error, message", [
     ({"protocol": "ours-serial"}, ValueError, "unknown protocol 'ours-serial'"),
     ({"model": "missing.pt"}, FileNotFoundError, "missing.pt does not exist"),
@@ -129,14 +195,16 @@ def test_no_shuffle_variant_is_labelled_and_changes_the_negatives(micro, tmp_pat
     ({"n_B": [0]}, ValueError, "n_B values must be positive integers"),
     ({"trial": -1}, ValueError, "trial must be an integer >= 0"),
     ({"dataset": "synth_nothing"}, (ValueError, FileNotFoundError), "synth_nothing"),
+    ({"head": "nope"}, ValueError, r"unknown head 'nope'; registered: \[.*'falkon'"),
 ])
 def test_bad_inputs_are_named(micro, tmp_path, change, error, message):
     args = {"protocol": "ours", "model": micro.pretrained, "dataset": "synth_ycbv",
-            "split": micro.split("synth_ycbv", "train"), "n_B": [2], "trial": 0}
+            "split": micro.split("synth_ycbv", "train"), "n_B": [2], "trial": 0, "head": None}
     args.update({k: (tmp_path / v if k in ("model", "split") else v) for k, v in change.items()})
     with pytest.raises(error, match=message):
         train_protocol(args["protocol"], args["model"], args["dataset"], micro.data("synth_ycbv"), args["split"],
-                       micro.method_config, args["trial"], 0, args["n_B"], tmp_path / "out", progress=False)
+                       micro.method_config, args["trial"], 0, args["n_B"], tmp_path / "out", progress=False,
+                       head=args["head"])
 
 
 def test_cli_prints_bad_input_without_traceback(micro, tmp_path, capsys):

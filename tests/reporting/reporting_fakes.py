@@ -1,6 +1,6 @@
-"""Fake tidy result files for the reporting tests: metrics JSON and timing CSVs, written by hand or
-made from the paper's published numbers (three trials whose mean and population std are exactly the
-published mean and std)."""
+"""Fake result files for the reporting tests: metrics JSON and timing CSVs, written by hand or made
+from the paper's published numbers (three trials whose mean and population std are exactly the
+published mean and std), the tidy tables `fastsegm tabulate` makes of them, and a methods file."""
 
 from __future__ import annotations
 
@@ -8,12 +8,30 @@ import math
 from pathlib import Path
 from typing import Any, Iterable
 
+import yaml
+
 from fastsegm.atomic import write_json
 from fastsegm.provenance import RunMeta
 from fastsegm.reporting.cells import Cell, ResultSet, Stat, VALUE_KEYS
 from fastsegm.reporting.collect import METRIC_KEYS
 from fastsegm.reporting.durations import parse_hms
+from fastsegm.reporting.methods import MethodTable, load_methods
+from fastsegm.reporting.tidy import load_tables, tabulate
 from fastsegm.timing import timing_row, write_timing_csv
+
+#: The paper's methods as the workflow's methods file lists them (table order).
+PAPER_METHODS = [
+    {"name": "full", "label": "Mask R-CNN (full)", "color": "tab:red", "kind": "baseline", "baseline": "full"},
+    {"name": "output_layers", "label": "Mask R-CNN (output layers)", "color": "tab:green", "kind": "baseline",
+     "baseline": "output_layers"},
+    {"name": "store_features", "label": "Mask R-CNN (store features)", "color": "tab:orange", "kind": "baseline",
+     "baseline": "store_features"},
+    {"name": "ours_serial", "label": "Ours Serial", "color": "tab:purple", "kind": "protocol",
+     "protocol": "ours_serial", "head": "falkon"},
+    {"name": "ours", "label": "Ours", "color": "tab:blue", "kind": "protocol", "protocol": "ours", "head": "falkon"},
+    {"name": "oos", "label": "O-OS", "color": "tab:brown", "kind": "protocol", "protocol": "oos", "head": "falkon"},
+]
+PAPER_VARIANTS = {"no_shuffle": ["ours", "full", "output_layers"], "random_init": ["ours"]}
 
 PHASES_OURS = (("rpn", 0.5), ("detection", 0.3), ("segmentation", 0.2))
 
@@ -103,3 +121,25 @@ def cell(name: str, dataset: str = "ycbv", std: float | None = 0.5, n: int = 3, 
 def resultset(cells: Iterable[Cell], curves: dict[str, list[Cell]] | None = None, dataset: str = "ycbv") -> ResultSet:
     """A ResultSet of one dataset."""
     return ResultSet({dataset: {c.name: c for c in cells}}, {dataset: curves or {}}, 3, "test")
+
+
+def write_methods(path: Path, methods: list[dict] | None = None, **top: Any) -> Path:
+    """A methods file (default: the paper's methods and variants; `top` adds / replaces keys)."""
+    data = {"methods": PAPER_METHODS if methods is None else methods, "variants": PAPER_VARIANTS, **top}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}, sort_keys=False))
+    return path
+
+
+def paper_methods(tmp_path: Path, **top: Any) -> MethodTable:
+    """The loaded default methods file, written under `tmp_path`."""
+    return load_methods(write_methods(tmp_path / "methods.yaml", **top))
+
+
+def tables_of(root: Path, out: Path | None = None):
+    """Tabulate every metrics JSON and timing CSV under `root`; returns the loaded tables (Collected)."""
+    out = out or root.parent / f"{root.name}_tables"
+    metrics = sorted(p for p in root.rglob("*.json") if p.parent.name == "metrics")
+    timings = sorted(root.rglob("*.csv"))
+    tabulate(metrics, timings, out / "results.csv", out / "timings.csv")
+    return load_tables(out / "results.csv", out / "timings.csv")

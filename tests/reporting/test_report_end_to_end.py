@@ -1,4 +1,4 @@
-"""`fastsegm report` end to end, on result files made from the paper's published numbers."""
+"""`fastsegm report` end to end, from the tidy tables of result files made from the paper's numbers."""
 
 import json
 
@@ -8,10 +8,11 @@ from fastsegm.cli import main
 from fastsegm.reporting.claims import HOLDS, NOT_RUN
 from fastsegm.reporting.published import load_published
 from fastsegm.reporting.report import build_report
-from reporting_fakes import write_published_results
+from fastsegm.reporting.tidy import load_tables, tabulate
+from reporting_fakes import paper_methods, write_methods, write_published_results
 
 SECTIONS = ("# fastsegm report: run paperfake", "## Summary of the claims", "## Inputs", "## Tables",
-            "## Figures", "## Timings", "## Claims (SPEC.md s11)", "## Provenance")
+            "## Figures", "## Timings", "## Claims", "## Provenance")
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +24,12 @@ def paper_report(tmp_path_factory):
         "config": {"run": "paperfake", "trials": 3}, "seed": 0, "git_revision": "0123abc",
         "versions": {"torch": "2.x", "numpy": "1.x"}, "device": "cpu:test", "host": "h",
         "date": "2024-05-01T00:00:00+00:00"}))
-    report = build_report(results, root / "out", run="paperfake")
+    tables = root / "tables"
+    tabulate(sorted((results / "metrics").glob("*.json")), [results / "timings" / "all.csv"],
+             tables / "results.csv", tables / "timings.csv")
+    collected = load_tables(tables / "results.csv", tables / "timings.csv", [results / "provenance.json"])
+    methods = paper_methods(root, trials=3)
+    report = build_report(collected, root / "out", methods, run="paperfake")
     return report, root
 
 
@@ -40,7 +46,7 @@ def test_report_on_the_papers_numbers_finds_claims_1_to_5_holding(paper_report):
         assert status[(dataset, "7")].status == NOT_RUN
     # Ours' benchmark row is the paper's n_B out of the sweep, with the paper's mean and std.
     ours = report.measured.cell("ycbv", "ours")
-    assert ours.config["n_B"] == 10
+    assert ours.config["n_B"] == 10 and "the paper's setting" in ours.note
     assert ours.stat("mAP50_segm").mean == pytest.approx(83.06)
     assert ours.stat("mAP50_segm").std == pytest.approx(0.92)
     assert ours.stat("train_time_s").mean == pytest.approx(833.0)
@@ -51,6 +57,7 @@ def test_report_md_has_every_section_table_figure_and_flag(paper_report):
     text = (root / "out" / "report.md").read_text()
     for section in SECTIONS:
         assert section in text, section
+    assert "SPEC.md" not in text
     for table in report.tables:
         assert f"(tables/{table.name}.csv)" in text and (root / "out" / "tables" / f"{table.name}.tex").exists()
     names = {t.name for t in report.tables}
@@ -65,9 +72,13 @@ def test_report_md_has_every_section_table_figure_and_flag(paper_report):
         assert (root / "out" / "timings" / f"{name}.csv").exists()
     assert "ho3d oos (n_B = 15): 2 of 3 (missing trial 1)" in text
     assert "0123abc" in text and "cpu:test" in text and "trials: 3" in text and "| torch | 2.x |" in text
-    assert "expected trials per configuration: 3 (the run's config (provenance))" in text
-    assert "83.06 ± 0.92" in text and "13m 53s" in text
+    assert "expected trials per configuration: 3 (the methods file" in text
+    assert "83.06 ± 0.92 (n=3)" in text and "13m 53s" in text
+    assert "| ours | Ours | protocol ours | falkon | ours |" in text
     assert (root / "out" / "claims.csv").read_text().count("\n") > 14
+    # Colours come from the methods file, with the labels, into the figure's data.
+    figure_data = (root / "out" / "figures" / "tradeoff_ycbv.csv").read_text()
+    assert "tab:blue" in figure_data and "Mask R-CNN (full)" in figure_data
 
 
 def test_timings_give_after_acquisition_and_fps(paper_report):
@@ -82,32 +93,68 @@ def test_timings_give_after_acquisition_and_fps(paper_report):
     assert "14.7" in fps
 
 
-def test_cli_report_and_its_errors(paper_report, tmp_path, capsys):
+def test_cli_report_from_the_tables_and_its_errors(paper_report, tmp_path, capsys):
     _, root = paper_report
-    out = tmp_path / "cli"
-    assert main(["report", "--results", str(root / "results"), "--out", str(out), "--trials", "4",
-                 "--n-B", "ours=2"]) == 0
+    out, tables = tmp_path / "cli", root / "tables"
+    methods = write_methods(tmp_path / "m.yaml", trials=3)
+    base = ["report", "--results-csv", str(tables / "results.csv"), "--timings-csv", str(tables / "timings.csv"),
+            "--methods", str(methods), "--out", str(out)]
+    assert main(base + ["--trials", "4"]) == 0
     assert "claims:" in capsys.readouterr().out
     text = (out / "report.md").read_text()
     assert "expected trials per configuration: 4 (given on the command line)" in text
     assert "3 of 4 (missing trial 3)" in text
-    assert main(["report", "--results", str(tmp_path / "absent"), "--out", str(out)]) == 2
-    assert "does not exist" in capsys.readouterr().err
-    assert main(["report", "--results", str(root / "results"), "--out", str(out), "--run", "other"]) == 2
+    assert "No provenance record" in text
+    assert main(base[:2] + [str(tmp_path / "absent.csv")] + base[3:]) == 2
+    assert "absent.csv does not exist" in capsys.readouterr().err
+    assert main(base + ["--run", "other"]) == 2
     assert "no metrics file of run 'other'" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["report", "--results", "x", "--out", "y", "--n-B", "ours"])
+    assert main(["report", "--results-csv", str(tables / "results.csv"), "--methods", str(methods),
+                 "--out", str(out)]) == 2
+    assert "give --results-csv and --timings-csv" in capsys.readouterr().err
+    assert main(base + ["--results", str(root / "results")]) == 2
+    assert "not both" in capsys.readouterr().err
+    with pytest.raises(SystemExit):   # the old flag is gone: benchmark_n_B lives in the methods file
+        main(base + ["--n-B", "ours=2"])
+
+
+def test_cli_report_from_a_results_folder_still_works(paper_report, tmp_path):
+    _, root = paper_report
+    methods = write_methods(tmp_path / "m.yaml", methods=None)
+    assert main(["-q", "report", "--results", str(root / "results"), "--methods", str(methods),
+                 "--out", str(tmp_path / "legacy"), "--run", "paperfake"]) == 0
+    text = (tmp_path / "legacy" / "report.md").read_text()
+    assert "expected trials per configuration: 3 (the run's config (provenance))" in text
+    assert "83.06 ± 0.92 (n=3)" in text
+
+
+def test_benchmark_n_B_of_the_methods_file_picks_the_row(paper_report, tmp_path):
+    report, root = paper_report
+    methods = paper_methods(tmp_path, methods=[{"name": "ours", "kind": "protocol", "protocol": "ours",
+                                                "benchmark_n_B": {"ycbv": 2}}],
+                            variants={"no_shuffle": ["ours"]})
+    again = build_report(load_tables(root / "tables" / "results.csv", root / "tables" / "timings.csv"),
+                         tmp_path / "out", methods)
+    ours = again.measured.cell("ycbv", "ours")
+    assert ours.config["n_B"] == 2 and "the methods file's benchmark_n_B" in ours.note
+    assert ours.stat("mAP50_segm").mean == pytest.approx(82.2)
+    # Methods absent from the file still show, after the listed ones, labelled by their names.
+    all_methods = next(t for t in again.tables if t.name == "all_methods_ycbv")
+    assert all_methods.rows[0][0] == "ours" and [r["row"] for r in all_methods.records][2] == "ours@no_shuffle"
 
 
 def test_report_of_a_single_run_without_timings_or_curves(tmp_path):
     from fastsegm.provenance import RunMeta
-    from reporting_fakes import metrics_file
+    from reporting_fakes import metrics_file, tables_of
 
     metrics_file(tmp_path / "results", RunMeta(run="micro", dataset="synth_ycbv", method="ours", trial=0, n_B=3),
                  {"mAP50_segm": 12.5})
-    report = build_report(tmp_path / "results", tmp_path / "out")
+    report = build_report(tables_of(tmp_path / "results"), tmp_path / "out", paper_methods(tmp_path))
     text = (tmp_path / "out" / "report.md").read_text()
     assert {c.status for c in report.claims} == {NOT_RUN}
     assert "No trade-off curve" in text and "No timing rows." in text
-    assert "No provenance file" in text
-    assert "| **Ours** | this run | 1 | 12.50 ± 0.00 | 12.50 ± 0.00 | 12.50 ± 0.00 | 12.50 ± 0.00 | — | — |" in text
+    assert "No provenance record" in text
+    assert ("| **Ours** | this run | 1 | 12.50 ± 0.00 (n=1) | 12.50 ± 0.00 (n=1) | 12.50 ± 0.00 (n=1) "
+            "| 12.50 ± 0.00 (n=1) | — | — |") in text
+    # Configured cells that were not run are rows with '—', so what is missing shows.
+    assert "| Ours (randomly initialised network) | this run | — |" in text

@@ -101,13 +101,27 @@ def test_missing_trial_is_reported_not_averaged_away(tmp_path):
     assert [p.n for p in curve] == [3, 3, 2]
 
 
-def test_benchmark_n_B_prefers_the_paper_setting_of_the_counterpart(tmp_path):
+def test_benchmark_n_B_is_the_preferred_one_when_it_was_run(tmp_path):
     _sweep(tmp_path)
     runs = _runs(tmp_path)
-    results = build_results(runs, 3, "", {"ycbv": {"ours": 5}}, {"synth_ycbv": "ycbv"})
+    results = build_results(runs, 3, "", {"synth_ycbv": {"ours": (5, "the methods file's benchmark_n_B")}})
     ours = results.cell("synth_ycbv", "ours")
-    assert ours.config["n_B"] == 5 and "paper's setting" in ours.note
+    assert ours.config["n_B"] == 5 and "the methods file's benchmark_n_B" in ours.note
     assert ours.stat("mAP50_segm").mean == pytest.approx(56.0)
+    # Preferred but not run: the largest stands in, and the note says so.
+    results = build_results(runs, 3, "", {"synth_ycbv": {"ours": (7, "the paper's setting")}})
+    ours = results.cell("synth_ycbv", "ours")
+    assert ours.config["n_B"] == 10 and "the paper's setting gives n_B = 7, not run" in ours.note
+
+
+def test_head_is_part_of_the_join(tmp_path):
+    ridge = BASE.replace(method="ours_ridge", head="ridge", trial=0, n_B=3)
+    metrics_file(tmp_path, ridge, {"mAP50_segm": 40.0})
+    write_timing_csv(tmp_path / "t.csv", [timing_row(ridge, "rpn", 1.0),
+                                          timing_row(ridge.replace(head=None, n_B=None), "extraction", 5.0),
+                                          timing_row(ridge.replace(head="falkon"), "detection", 9.0)])
+    (run,) = _runs(tmp_path)
+    assert run.meta["head"] == "ridge" and run.phases == {"rpn": 1.0, "extraction": 5.0}
 
 
 def test_expected_trials_from_config_or_override(tmp_path):
@@ -130,7 +144,7 @@ def test_baseline_cells_budget_curve_and_ablation_names(tmp_path):
         for budget, value in ((10.0, 20.0), (60.0, 70.0)):
             metrics_file(tmp_path, m.replace(budget_s=budget), {"mAP50_segm": value})
         metrics_file(tmp_path, m.replace(shuffle=False, variant="one_epoch"), {"mAP50_segm": 30.0})
-    results = build_results(_runs(tmp_path), 2, "")
+    results = build_results(_runs(tmp_path), 2, "", baselines={"full"})
     cells = results.cells["d"]
     assert set(cells) == {"full", "full@no_shuffle", "full@one_epoch"}
     assert cells["full"].stat("mAP50_segm").mean == 90.0
@@ -140,3 +154,14 @@ def test_baseline_cells_budget_curve_and_ablation_names(tmp_path):
     assert [p.config["budget_s"] for p in curve] == [10.0, 60.0]
     # No timing rows: the budget is the time, and the point says so.
     assert curve[0].stat("after_acquisition_s").mean == 10.0 and "budget" in curve[0].note
+
+
+def test_a_no_shuffle_run_and_its_one_epoch_snapshot_share_a_cell(tmp_path):
+    meta = RunMeta(run="t", dataset="d", method="full", seed=1, trial=0)
+    metrics_file(tmp_path, meta.replace(variant="no_shuffle", shuffle=False), {"mAP50_segm": 30.0})
+    metrics_file(tmp_path, meta.replace(variant="one_epoch", shuffle=False), {"mAP50_segm": 29.0})
+    metrics_file(tmp_path, meta.replace(variant="one_epoch", shuffle=True), {"mAP50_segm": 80.0})
+    cells = build_results(_runs(tmp_path), 1, "", baselines={"full"}).cells["d"]
+    assert set(cells) == {"full@no_shuffle", "full@one_epoch"}
+    assert cells["full@no_shuffle"].stat("mAP50_segm").mean == 30.0 and cells["full@no_shuffle"].note == ""
+    assert cells["full@one_epoch"].stat("mAP50_segm").mean == 80.0

@@ -12,12 +12,17 @@ from fastsegm.reporting.collect import collect
 from fastsegm.reporting.published import load_published, published_results
 from fastsegm.reporting.render import Table, latex_escape, to_csv, to_latex, to_markdown, write_table
 from fastsegm.reporting.runs import join_runs
-from fastsegm.reporting.tables import paper_tables, row_label, stream_table
+from fastsegm.reporting.tables import paper_tables, stream_table
 from fastsegm.timing import timing_row, write_timing_csv
-from reporting_fakes import metrics_file
+from reporting_fakes import metrics_file, paper_methods
 
 PUBLISHED = load_published()
 PAPER = published_results(PUBLISHED)
+
+
+@pytest.fixture
+def methods(tmp_path):
+    return paper_methods(tmp_path / "config")
 
 
 def check_markdown(text: str) -> None:
@@ -74,15 +79,16 @@ def _results(tmp_path, trials=3, skip=()):
             rows.append(timing_row(meta, "finetune" if method != "ours" else "rpn", 100.0 * (trial + 1)))
     write_timing_csv(tmp_path / "t.csv", rows)
     got = collect(tmp_path)
-    return build_results(join_runs(got.metrics, got.timings), trials, "test")
+    return build_results(join_runs(got.metrics, got.timings), trials, "test",
+                         baselines={"full", "output_layers", "store_features"})
 
 
 def _table(tables, name):
     return next(t for t in tables if t.name == name)
 
 
-def test_benchmark_table_rows_and_values(tmp_path):
-    tables = paper_tables(_results(tmp_path), PAPER, PUBLISHED)
+def test_benchmark_table_rows_and_values(tmp_path, methods):
+    tables = paper_tables(_results(tmp_path), PAPER, PUBLISHED, methods)
     tab1 = _table(tables, "tab1_benchmark_synth_ycbv")
     assert [(r["row"], r["source"]) for r in tab1.records] == [
         ("full", "this run"), ("full", "paper"), ("output_layers", "this run"), ("output_layers", "paper"),
@@ -94,8 +100,9 @@ def test_benchmark_table_rows_and_values(tmp_path):
     assert ours["train_time_s_mean"] == pytest.approx(200.0) and ours["train_time_hms"] == "3m 20s"
     assert ours["trials"] == 3 and ours["missing_trials"] == ""
     assert tab1.records[5]["mAP50_segm_mean"] == 83.06 and tab1.records[5]["dataset"] == "ycbv"
-    assert tab1.rows[4][:4] == ["Ours", "this run", "3", "81.00 ± 0.00"]
-    assert tab1.rows[4][-2:] == ["3m 20s", "200.0 ± 81.6"]
+    assert tab1.rows[4][:4] == ["Ours", "this run", "3", "81.00 ± 0.00 (n=3)"]
+    assert tab1.rows[4][-2:] == ["3m 20s", "200.0 ± 81.6 (n=3)"]
+    assert ours["mAP50_segm_n"] == 3
     assert any("YCB-Video (real data; this run: synth_ycbv)" in n for n in tab1.notes)
     assert any("population std (ddof = 0)" in n for n in tab1.notes)
     # The run has no HO-3D counterpart: Tab. II is written for ho3d with '—' in every measured row.
@@ -105,21 +112,21 @@ def test_benchmark_table_rows_and_values(tmp_path):
     # O-OS was not run: its row shows '—' but the paper's value beside it.
     tab3 = _table(tables, "tab3_rpn_adaptation_synth_ycbv")
     oos = [r for r, rec in zip(tab3.rows, tab3.records) if rec["row"] == "oos"]
-    assert oos[0][2:] == ["—"] * 7 and oos[1][4] == "74.44 ± 0.11"
+    assert oos[0][2:] == ["—"] * 7 and oos[1][4] == "74.44 ± 0.11 (n=3)"
 
 
-def test_missing_trial_is_flagged_in_the_table(tmp_path):
-    tables = paper_tables(_results(tmp_path, skip={("output_layers", 1)}), PAPER, PUBLISHED)
+def test_missing_trial_is_flagged_in_the_table(tmp_path, methods):
+    tables = paper_tables(_results(tmp_path, skip={("output_layers", 1)}), PAPER, PUBLISHED, methods)
     tab1 = _table(tables, "tab1_benchmark_synth_ycbv")
     row = tab1.rows[2]
     assert row[0] == "Mask R-CNN (output layers)" and row[2] == "2 of 3 (missing trial 1)"
-    assert row[4] == "81.00 ± 1.00"  # trials 0 and 2 only
+    assert row[4] == "81.00 ± 1.00 (n=2)"  # trials 0 and 2 only
     assert tab1.records[2]["missing_trials"] == "1"
     assert any("2 of 3 (missing trial 1)" in n for n in tab1.notes)
 
 
-def test_shuffling_table_rows_and_labels(tmp_path):
-    tab = _table(paper_tables(_results(tmp_path), PAPER, PUBLISHED), "tabC1_shuffling_synth_ycbv")
+def test_shuffling_table_rows_and_labels(tmp_path, methods):
+    tab = _table(paper_tables(_results(tmp_path), PAPER, PUBLISHED, methods), "tabC1_shuffling_synth_ycbv")
     labels = [r[0] for r, rec in zip(tab.rows, tab.records) if rec["source"] == "this run"]
     assert labels == ["1 epoch: Mask R-CNN (full)", "1 epoch: Mask R-CNN (output layers)",
                       "1 epoch, no shuffling: Mask R-CNN (full)", "1 epoch, no shuffling: Mask R-CNN (output layers)",
@@ -130,9 +137,10 @@ def test_shuffling_table_rows_and_labels(tmp_path):
     assert tab.records[1 * 2 + 2]["source"] == "this run" and tab.rows[4][2:] == ["—"] * 7
 
 
-def test_rendered_files_are_well_formed(tmp_path):
+def test_rendered_files_are_well_formed(tmp_path, methods):
     results = _results(tmp_path / "r")
-    tables = paper_tables(results, PAPER, PUBLISHED) + [stream_table("synth_ycbv", results, PAPER, PUBLISHED)]
+    tables = paper_tables(results, PAPER, PUBLISHED, methods) + [
+        stream_table("synth_ycbv", results, PAPER, PUBLISHED, methods)]
     for table in tables:
         paths = write_table(table, tmp_path / "out")
         check_markdown(paths["md"].read_text())
@@ -151,7 +159,10 @@ def test_latex_escapes_and_table_shape_errors():
     assert to_csv(table) == "a\n1\n"
 
 
-def test_row_labels():
-    assert row_label("full@no_shuffle") == "1 epoch, no shuffling: Mask R-CNN (full)"
-    assert row_label("ours@no_shuffle") == "Ours (no Stage-2 shuffle)"
-    assert row_label("mine") == "mine"
+def test_row_labels_come_from_the_methods_file(methods):
+    assert methods.label("full@no_shuffle") == "1 epoch, no shuffling: Mask R-CNN (full)"
+    assert methods.label("full@one_epoch") == "1 epoch: Mask R-CNN (full)"
+    assert methods.label("ours@no_shuffle") == "Ours (no Stage-2 shuffle)"
+    assert methods.label("ours@random_init") == "Ours (randomly initialised network)"
+    assert methods.label("ours@other") == "Ours (other)"
+    assert methods.label("mine") == "mine"

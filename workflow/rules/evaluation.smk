@@ -2,7 +2,7 @@
 #   predict_models        every model of the folder in one process: the frozen network loaded
 #                         once, its trunk computed once per test image for the models it shares
 #   evaluate_predictions  every prediction of the folder against the test ground truth (no torch)
-#   tabulate_results      every metrics file and timing CSV -> results.csv, timings.csv
+#   tabulate_results      every metrics file and timing CSV -> results.csv, timings.csv, per_class.csv
 
 for _run in PLAN.training_runs:
     if _run.trial != 0:
@@ -68,6 +68,7 @@ rule tabulate_results:
     output:
         results=PLAN.results_csv,
         timings=PLAN.timings_csv,
+        per_class=PLAN.per_class_csv,
     log:
         f"{R}/logs/tabulate_results.log",
     benchmark:
@@ -78,4 +79,5 @@ rule tabulate_results:
         runtime=10,
     shell:
         "fastsegm -q tabulate --metrics {input.metrics} --timings {input.timings}"
-        " --results-csv {output.results} --timings-csv {output.timings} > {log} 2>&1"
+        " --results-csv {output.results} --timings-csv {output.timings} --per-class-csv {output.per_class}"
+        " > {log} 2>&1"

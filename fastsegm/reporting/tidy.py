@@ -1,0 +1,206 @@
+"""The tidy tables of a run: metrics files + timing CSVs -> results.csv, per_class.csv, timings.csv.
+
+`tabulate` is the one place where the per-folder files meet (`fastsegm tabulate`); the report
+reads only its tables (`load_tables`). Torch-free.
+
+results.csv: one row per metrics file: the RunMeta fields, `model` (the metrics file's stem, which
+is the model's name), the four VOC07 mAPs, the pycocotools cross-check (`coco_AP50_bbox`, ...;
+empty where the file was scored with --no-coco: the columns are always there, so the table's
+schema does not depend on how it was scored), counts, and `train_time_s` / `after_acquisition_s`
+from the join rule of `fastsegm.reporting.runs`, for readers of the table; the report recomputes
+them from timings.csv with the same function.
+per_class.csv: long, one row per (metrics file, class): the same key columns, then class,
+category_id, num_gt, num_detections and the class's four APs. Long rather than a JSON column of
+results.csv, because the classes differ between datasets and a long table filters and plots as is.
+timings.csv: every timing row, typed and checked (TIMING_COLUMNS), concatenated.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+from fastsegm.atomic import write_text
+from fastsegm.provenance import RunMeta
+from fastsegm.reporting.collect import (METRIC_KEYS, Collected, checked_percent, load_metrics_file,
+                                        load_timing_file, select_run, typed_meta)
+from fastsegm.reporting.runs import check_unique_timing_rows, join_runs
+from fastsegm.timing import write_timing_csv
+
+#: The per-class and cross-check AP keys of a metrics file (mAP50_bbox -> AP50_bbox).
+AP_KEYS = tuple(key[1:] for key in METRIC_KEYS)
+COCO_COLUMNS = tuple(f"coco_{key}" for key in AP_KEYS)
+COUNT_COLUMNS = ("num_images", "num_gt", "num_detections", "box_convention")
+RESULT_COLUMNS = (RunMeta.FIELDS + ("model",) + METRIC_KEYS + COCO_COLUMNS + COUNT_COLUMNS
+                  + ("train_time_s", "after_acquisition_s", "metrics_file"))
+PER_CLASS_COLUMNS = RunMeta.FIELDS + ("model", "class", "category_id", "num_gt", "num_detections") + AP_KEYS
+#: Columns results.csv may lack: added to RunMeta after the first tables (read as null).
+OPTIONAL_COLUMNS = ("head",)
+
+
+def _csv_text(columns: Sequence[str], rows: Iterable[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(columns), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if row.get(k) is None else row[k]) for k in columns})
+    return buffer.getvalue()
+
+
+def _read_metrics(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(typed record, raw JSON) of one metrics file; ValueError naming it when it is not one."""
+    from fastsegm.data.json_files import read_json
+
+    data = read_json(path, "metrics file")
+    record = load_metrics_file(path, data)
+    if record is None:
+        raise ValueError(f"{path}: not a metrics file (a JSON object with 'meta' and 'mAP50_segm', "
+                         "as `fastsegm evaluate` writes)")
+    return record, data
+
+
+def _optional_number(value: Any, where: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{where} = {value!r}: expected a number or null")
+    return float(value)
+
+
+def _coco_cells(data: dict[str, Any], path: Path) -> dict[str, Any]:
+    coco = data.get("coco")
+    if coco is None:
+        return {}
+    if not isinstance(coco, dict):
+        raise ValueError(f"{path}: coco = {coco!r}: expected an object of APs or null")
+    return {f"coco_{k}": _optional_number(coco.get(k), f"{path}: coco.{k}") for k in AP_KEYS}
+
+
+def _per_class_rows(data: dict[str, Any], path: Path, keys: dict[str, Any]) -> list[dict[str, Any]]:
+    per_class = data.get("per_class") or {}
+    if not isinstance(per_class, dict):
+        raise ValueError(f"{path}: per_class must be an object (class name -> APs)")
+    rows = []
+    for name, entry in per_class.items():
+        where = f"{path}: per_class.{name}"
+        if not isinstance(entry, dict):
+            raise ValueError(f"{where}: expected an object of counts and APs")
+        row = {**keys, "class": name}
+        for key in ("category_id", "num_gt", "num_detections"):
+            value = entry.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ValueError(f"{where}.{key} = {value!r}: expected an integer")
+            row[key] = value
+        row.update({k: _optional_number(entry.get(k), f"{where}.{k}") for k in AP_KEYS})
+        rows.append(row)
+    return rows
+
+
+def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[str | os.PathLike],
+             results_csv: str | os.PathLike, timings_csv: str | os.PathLike,
+             per_class_csv: str | os.PathLike | None = None) -> dict[str, int]:
+    """Write results.csv, per_class.csv (default: beside results.csv) and timings.csv, atomically.
+
+    Every input is read and checked before anything is written, and the metrics are joined with the
+    timings once (so an ambiguous timing row fails here, not in the report). Returns the row counts.
+    Raises FileNotFoundError for a missing input, ValueError naming the file (and line) for a file
+    that is not a metrics file / timing CSV, a bad value, two metrics files of one run, or a timing
+    phase given twice.
+    """
+    if not metrics_files:
+        raise ValueError("no metrics file given; nothing to tabulate")
+    records, per_class = [], []
+    for name in metrics_files:
+        path = Path(name)
+        record, data = _read_metrics(path)
+        keys = {**record["meta"], "model": path.stem}
+        extra = {**_coco_cells(data, path), "metrics_file": str(path),
+                 **{k: data.get(k) for k in COUNT_COLUMNS}}
+        records.append((record, keys, extra))
+        per_class += _per_class_rows(data, path, keys)
+    timings = []
+    for name in timing_files:
+        path = Path(name)
+        if not path.is_file():
+            raise FileNotFoundError(f"timing CSV {path} does not exist")
+        rows = load_timing_file(path)
+        if rows is None:
+            raise ValueError(f"{path}: not a timing CSV (its header lacks phase and seconds)")
+        timings += rows
+    check_unique_timing_rows(timings)
+    runs = join_runs([r for r, _, _ in records], timings)
+    results = [{**keys, **{k: record[k] for k in METRIC_KEYS}, **extra,
+                "train_time_s": run.train_time_s, "after_acquisition_s": run.after_acquisition_s}
+               for (record, keys, extra), run in zip(records, runs)]
+    per_class_path = Path(per_class_csv) if per_class_csv else Path(results_csv).with_name("per_class.csv")
+    write_text(results_csv, _csv_text(RESULT_COLUMNS, results))
+    write_text(per_class_path, _csv_text(PER_CLASS_COLUMNS, per_class))
+    write_timing_csv(timings_csv, timings)
+    return {"results": len(results), "per_class": len(per_class), "timings": len(timings)}
+
+
+def read_results_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """The rows of a results.csv as metrics records ({"meta", the four mAPs, "model", "path"}).
+
+    `path` of a record is "FILE:LINE (model)", so later errors name the row. Raises
+    FileNotFoundError for a missing file, ValueError naming the file (and line) for a missing
+    column, a bad cell, or a table with no row.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"results table {path} does not exist (written by `fastsegm tabulate`)")
+    with open(path, newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        header = list(reader.fieldnames or [])
+        required = [c for c in RunMeta.FIELDS + ("model",) + METRIC_KEYS if c not in OPTIONAL_COLUMNS]
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise ValueError(f"{path}: not a results table; missing column(s) {missing}")
+        records = []
+        for line, row in enumerate(reader, start=2):
+            where = f"{path}:{line}"
+            record = {"meta": typed_meta({k: row.get(k, "") for k in RunMeta.FIELDS}, where),
+                      "model": row["model"], "path": f"{where} ({row['model']})"}
+            for key in METRIC_KEYS:
+                record[key] = checked_percent(row[key], f"{where}: {key}")
+            records.append(record)
+    if not records:
+        raise ValueError(f"{path}: the results table has no row")
+    return records
+
+
+def read_timings_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """Typed rows of a timings.csv (TIMING_COLUMNS; no row is fine). Raises FileNotFoundError /
+    ValueError naming the file and line."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"timings table {path} does not exist (written by `fastsegm tabulate`)")
+    rows = load_timing_file(path)
+    if rows is None:
+        raise ValueError(f"{path}: not a timings table (its header lacks phase and seconds)")
+    return rows
+
+
+def read_provenance(path: str | os.PathLike) -> dict[str, Any]:
+    """A provenance JSON object with its `path` added. Raises FileNotFoundError / ValueError."""
+    from fastsegm.data.json_files import read_json
+
+    data = read_json(path, "provenance file")
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a provenance file is a JSON object (config, git_revision, versions, ...)")
+    return {**data, "path": str(path)}
+
+
+def load_tables(results_csv: str | os.PathLike, timings_csv: str | os.PathLike,
+                provenance: Sequence[str | os.PathLike] = (), run: str | None = None) -> Collected:
+    """What the report reads, from the tidy tables only (and optional provenance files).
+
+    run: keep only that run's rows. Raises as the readers do.
+    """
+    collected = Collected(source=f"`{results_csv}` and `{timings_csv}`",
+                          metrics=read_results_csv(results_csv), timings=read_timings_csv(timings_csv),
+                          provenance=[read_provenance(p) for p in provenance])
+    return select_run(collected, run)
