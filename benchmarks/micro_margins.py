@@ -11,7 +11,8 @@ differently, as another CPU does) and scores every trained model on each evaluat
     test_val   the keyframes plus the 40 validation frames of the same test scenes (46 images)
 
 Writes one row per seed x threads x protocol x network x split with the four mAPs to
-results/bench/micro_margins.csv, and prints the smallest margin per protocol and split.
+results/bench/micro_margins.csv (rewritten after each seed x threads, so an interrupted run keeps
+what it measured), and prints each margin.
 
     python benchmarks/micro_margins.py                          # seeds 0,1,2 x threads 1,2, ~8 min
     python benchmarks/micro_margins.py --seeds 0 --threads 1
@@ -19,12 +20,18 @@ results/bench/micro_margins.csv, and prints the smallest margin per protocol and
 
 from __future__ import annotations
 
-import argparse
-import csv
-import io
-import sys
-import tempfile
-from pathlib import Path
+import os
+
+# Idle OpenMP workers sleep instead of spinning: on a shared machine a spinning second thread
+# slows every step many times over (set before torch is imported; numerics do not change).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import io  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 COLUMNS = ("seed", "threads", "protocol", "network", "split", "images",
@@ -102,15 +109,15 @@ def main(argv: list[str] | None = None) -> int:
     from fastsegm.atomic import write_text
 
     rows = []
-    for seed in args.seeds:
-        for threads in args.threads:
+    for threads in args.threads:
+        for seed in args.seeds:
             with tempfile.TemporaryDirectory(prefix=f"micro_margins_s{seed}_t{threads}_") as tmp:
                 rows.extend(measure(seed, threads, Path(tmp)))
-    text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    write_text(args.out, text.getvalue())
+            text = io.StringIO()
+            writer = csv.DictWriter(text, fieldnames=COLUMNS, lineterminator="\n")
+            writer.writeheader()
+            writer.writerows(rows)
+            write_text(args.out, text.getvalue())
     print(f"{'seed':>4} {'thr':>3} {'protocol':<12} {'split':<9} {'d_segm50':>8} {'d_bbox50':>8} "
           f"{'rnd_segm':>8} {'rnd_bbox':>8}")
     for m in margins(rows):

@@ -5,7 +5,7 @@ unknown keys, defaults), then expands its `methods:` table x variants x datasets
 `TrainingRun`s and names every file the DAG reads or writes. The Snakemake rules' input functions
 (`workflow/rules/common.smk`) and the tests both call it, so a file has one name in one place.
 
-Results layout (docs/results.md)::
+Results layout (docs/workflow.md)::
 
     results/{run}/data/ splits/{dataset}/ gt/{dataset}/test.json models/ provenance.json
     results/{run}/{dataset}/{method}/settings.yaml       resolved settings of one method
@@ -193,7 +193,8 @@ class Plan:
     @property
     def datasets(self) -> list[str]:
         """Every dataset the run reads: the FEATURE-TASK (unless weights are given) and the targets."""
-        feature = [] if self.feature_weights else [self.config["feature_dataset"]]
+        imported = self.feature_weights or self.config["pretrain"]["require_weights"]
+        feature = [] if imported else [self.config["feature_dataset"]]
         return feature + self.targets
 
     def dataset_settings(self, name: str) -> dict[str, Any]:

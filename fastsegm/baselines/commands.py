@@ -32,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--train", required=True, help="training split list (its order is the stream order)")
     parser.add_argument("--val", help="validation split list: selects the epoch (not used with --time-budget)")
     parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument("--config", help="YAML of finetune settings (workflow/config/baselines_*.yaml); "
+    parser.add_argument("--config", help="YAML of finetune settings (the workflow writes results/RUN/DATASET/METHOD/settings.yaml); "
                                          "the flags below override it")
     parser.add_argument("--epochs", type=int, help="maximum epochs (default: the config's for this dataset)")
     parser.add_argument("--lr", type=float, help="learning rate after the warm-up")

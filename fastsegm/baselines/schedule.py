@@ -2,9 +2,10 @@
 
 Paper defaults (authors' config): SGD with momentum 0.9, LR 5e-4, weight decay 1e-4, a linear
 warm-up over 500 iterations from LR / 3, no decay, batch 1 image, shuffled; epochs per dataset
-(YCB-Video: full 3, output layers 8; HO-3D: full 1, output layers 6). The tiny scale's values,
-with the reason for each, are in workflow/config/baselines_tiny.yaml; the paper's in
-workflow/config/baselines_paper.yaml. A config file may give `epochs` per dataset and baseline.
+(YCB-Video: full 3, output layers 8; HO-3D: full 1, output layers 6). The workflow's values are
+the `baseline_settings` of workflow/config/default.yaml (tiny) and paper.yaml; it writes them, per
+dataset and baseline, to the settings file `fastsegm finetune --config` reads. A config file may
+give `epochs` per dataset and baseline.
 """
 
 from __future__ import annotations

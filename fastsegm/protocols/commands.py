@@ -32,7 +32,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dataset", required=True, help="target dataset manifest name (e.g. synth_ycbv)")
     parser.add_argument("--root", required=True, help="dataset folder")
     parser.add_argument("--config", action="append", default=[], metavar="YAML",
-                        help="method config (workflow/config/method_*.yaml); repeat to merge, later "
+                        help="method config (the workflow writes results/RUN/DATASET/METHOD/settings.yaml); repeat to merge, later "
                              "files win (e.g. the best.yaml of `fastsegm tune`); none: the spec's defaults")
     parser.add_argument("--seed", type=int, required=True, help="the trial's seed")
     parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")

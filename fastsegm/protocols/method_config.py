@@ -1,6 +1,7 @@
 """The method config: every hyper-parameter of the protocols, per dataset and protocol.
 
-A method config is YAML (workflow/config/method_tiny.yaml, method_paper.yaml)::
+A method config is YAML (the workflow writes one per method and dataset from its config,
+results/{run}/{dataset}/{method}/settings.yaml)::
 
     protocols: [ours, ours_serial, oos]      # which protocols the workflow runs
     defaults:                                # every dataset and protocol

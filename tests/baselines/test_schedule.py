@@ -84,19 +84,25 @@ def test_config_files(tmp_path):
 
 
 def test_the_shipped_configs_resolve_for_every_dataset_and_baseline():
+    import json
     from pathlib import Path
 
+    import yaml
+
     from fastsegm.baselines import BASELINES, resolve_config
-    from fastsegm.baselines.schedule import read_config_file
+    from fastsegm.plan import Plan
 
     folder = Path(__file__).resolve().parents[2] / "workflow" / "config"
-    for name, datasets in (("baselines_tiny.yaml", ("synth_ycbv", "synth_ho3d")),
-                           ("baselines_paper.yaml", ("ycbv", "ho3d"))):
-        values = read_config_file(folder / name)
-        for dataset in datasets:
+    extra = {"paper": {"ycbv_root": "/d/ycbv", "ho3d_root": "/d/ho3d", "coco_weights": "/w/coco.pth"}}
+    for name in ("default", "paper"):
+        plan = Plan({**yaml.safe_load((folder / f"{name}.yaml").read_text()), **extra.get(name, {})})
+        assert all(b > 0 for b in plan.config["budgets_s"])
+        for dataset in plan.targets:
             for baseline in BASELINES:
-                config, extras = resolve_config(values, dataset, baseline, source=name)
+                values = json.loads(plan.settings_json(dataset, baseline))  # the DAG's settings file
+                config, _extras = resolve_config(values, dataset, baseline, source=name)
                 assert config.epochs >= 1
-                assert all(b > 0 for b in extras["time_budgets"])
-    paper = resolve_config(read_config_file(folder / "baselines_paper.yaml"), "ycbv", "output_layers")[0]
-    assert (paper.epochs, paper.lr, paper.warmup_iterations) == (8, 5e-4, 500)
+            if name == "paper" and dataset == "ycbv":
+                paper = resolve_config(json.loads(plan.settings_json("ycbv", "output_layers")), "ycbv",
+                                       "output_layers")[0]
+                assert (paper.epochs, paper.lr, paper.warmup_iterations) == (8, 5e-4, 500)

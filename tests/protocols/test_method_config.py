@@ -21,10 +21,26 @@ PAPER_TABLE = {
 }
 
 
+def _dag_settings(config_name: str, dataset: str, protocol: str, tmp_path) -> dict:
+    """What `fastsegm train --config` reads of the settings file the DAG writes for one method."""
+    import json
+
+    import yaml
+
+    from fastsegm.plan import Plan
+
+    config = yaml.safe_load((CONFIG_DIR / f"{config_name}.yaml").read_text())
+    plan = Plan({**config, "ycbv_root": "/d/ycbv", "ho3d_root": "/d/ho3d", "coco_weights": "/w/coco.pth"}
+                if config_name == "paper" else config)
+    path = tmp_path / f"{dataset}_{protocol}.yaml"
+    path.write_text(yaml.safe_dump(json.loads(plan.settings_json(dataset, protocol))))
+    return resolve_protocol_config(load_method_config(path), dataset, protocol)
+
+
 @pytest.mark.parametrize("key", sorted(PAPER_TABLE))
-def test_paper_config_holds_the_spec_table(key):
+def test_paper_config_holds_the_spec_table(key, tmp_path):
     dataset, protocol = key
-    settings = resolve_protocol_config(load_method_config(CONFIG_DIR / "method_paper.yaml"), dataset, protocol)
+    settings = _dag_settings("paper", dataset, protocol, tmp_path)
     n_B, rpn, detection, segmentation = PAPER_TABLE[key]
     assert settings["benchmark_n_B"] == n_B and n_B in settings["n_B"] and settings["BS"] == 2000
     heads = settings["heads"]
@@ -37,11 +53,9 @@ def test_paper_config_holds_the_spec_table(key):
 
 @pytest.mark.parametrize("dataset", ["synth_ycbv", "synth_ho3d"])
 @pytest.mark.parametrize("protocol", ["ours", "ours_serial", "oos"])
-def test_tiny_config_resolves_for_every_target_and_protocol(dataset, protocol):
-    config = load_method_config(CONFIG_DIR / "method_tiny.yaml")
-    settings = resolve_protocol_config(config, dataset, protocol)
-    assert set(config["protocols"]) == {"ours", "ours_serial", "oos"}
-    assert settings["benchmark_n_B"] in settings["n_B"]
+def test_tiny_config_resolves_for_every_target_and_protocol(dataset, protocol, tmp_path):
+    settings = _dag_settings("default", dataset, protocol, tmp_path)
+    assert settings["benchmark_n_B"] in settings["n_B"] and settings["BS"] == 500
 
 
 def test_sections_merge_defaults_then_dataset_then_protocol():

@@ -30,6 +30,7 @@ import csv
 import io
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -194,8 +195,13 @@ def run_snakemake(workdir: Path, profile: str) -> float:
     seconds = time.monotonic() - start
     (workdir / "snakemake_output.txt").write_text(done.stdout + done.stderr)
     if done.returncode != 0:
-        job_logs = "".join(f"\n--- {log}\n{log.read_text()[-2000:]}"
-                           for log in sorted((workdir / ".snakemake" / "slurm_logs").rglob("*.log")))
+        # The failed jobs' own logs (Snakemake names them in "log: ... (check log file(s)") and
+        # the SLURM logs the plugin keeps for failed jobs.
+        named = re.findall(r"log: (\S+) \(check log file", done.stdout + done.stderr)
+        logs = [workdir / name for name in dict.fromkeys(named)]
+        logs += sorted((workdir / ".snakemake" / "slurm_logs").rglob("*.log"))
+        job_logs = "".join(f"\n--- {log}\n{log.read_text(errors='replace')[-1500:]}"
+                           for log in logs if log.is_file())
         reason = (f"timed out after {TIMEOUT_S} s (FASTSEGM_SLURM_TEST_TIMEOUT)"
                   if done.returncode in (124, 137) else f"exit status {done.returncode}")
         pytest.fail(f"snakemake --profile {profile} in {workdir}: {reason}\n"

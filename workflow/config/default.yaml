@@ -13,7 +13,7 @@ feature_dataset: synth_feature
 target_datasets: [synth_ycbv, synth_ho3d]
 
 # The FEATURE-TASK network: tiny_c4 pre-trained on synth_feature (PretrainConfig's defaults are the
-# tiny scale's; docs/method.md gives them).
+# tiny scale's: fastsegm pretrain --help).
 pretrain:
   preset: tiny_c4
   seed: 0
@@ -77,8 +77,8 @@ tuning:
   lambda: [1.0e-3, 1.0e-5]
   n_B: 5
 
-# The Mask R-CNN baselines at tiny scale (docs/baselines.md gives the paper's values and why
-# these depart from them: a few hundred steps instead of tens of thousands).
+# The Mask R-CNN baselines at tiny scale (workflow/config/paper.yaml has the paper's; these
+# depart from them because a tiny run has a few hundred steps instead of tens of thousands).
 baseline_settings:
   lr: 0.01
   momentum: 0.9

@@ -46,6 +46,10 @@ rule render_report:
         f"{FIG}/claims.csv",
         [report(f"{FIG}/figures/tradeoff_{d}.png", caption="../report/tradeoff.rst", category="Trade-off",
                 labels={"dataset": d}) for d in PLAN.targets],
+        report(directory(f"{FIG}/tables"), patterns=["{name}.csv"], caption="../report/tables.rst",
+               category="Tables"),
+        report(directory(f"{FIG}/timings"), patterns=["{name}.csv"], caption="../report/timings.rst",
+               category="Timings"),
     params:
         out=FIG,
     log:

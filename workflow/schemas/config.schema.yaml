@@ -28,7 +28,7 @@ $defs:
       hard_threshold: {type: number, description: Minibootstrap hard-negative threshold (score above = hard).}
   protocol_section:
     type: object
-    description: Settings of the kernel-head protocols (a method config section, docs/method.md).
+    description: Settings of the kernel-head protocols (a method config section; fastsegm train --help).
     additionalProperties: false
     properties:
       BS: {$ref: "#/$defs/positive_int", description: Minibootstrap batch size (negatives per batch and classifier).}
@@ -69,7 +69,7 @@ $defs:
           seed: {type: [integer, "null"], description: Base seed of the classifiers (null = the trial's).}
   baseline_section:
     type: object
-    description: Settings of the Mask R-CNN baselines (fastsegm finetune, docs/baselines.md).
+    description: Settings of the Mask R-CNN baselines (fastsegm finetune --help).
     additionalProperties: false
     properties:
       lr: {type: number, exclusiveMinimum: 0, description: SGD learning rate after the warm-up.}

@@ -1,0 +1,77 @@
+"""Fail unless a finished run published everything the paper's report holds.
+
+    python .ci/check_report.py [CONFIG]      # default workflow/config/default.yaml (the tiny report)
+
+Checks paper_figures/{run}/: report.md and report.html, claims.csv with a decided status for every
+claim of every dataset, one trade-off figure per dataset, the tables (each with at least one data
+row), the timing CSVs; and results/{run}/: the tidy tables, with every configuration the claims
+use measured on the configured number of trials. Prints what is missing and exits 1.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from collections import Counter
+from pathlib import Path
+
+import yaml
+
+from fastsegm.plan import BASE_VARIANT, Plan
+
+CLAIMS = ("1", "2", "3", "4", "5", "6")
+DECIDED = ("holds", "does not hold", "partial")
+
+
+def rows(path: Path) -> list[dict]:
+    with path.open(newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+def problems(plan: Plan) -> list[str]:
+    found = []
+    figures, results = Path(plan.figures), Path(plan.root)
+    for path in [figures / "report.md", figures / "report.html", figures / "claims.csv",
+                 *(figures / "figures" / f"tradeoff_{d}.png" for d in plan.targets),
+                 results / "results.csv", results / "timings.csv"]:
+        if not path.is_file() or path.stat().st_size == 0:
+            found.append(f"{path}: missing or empty")
+    for folder, least in (("tables", 4 * len(plan.targets)), ("timings", 2)):
+        tables = sorted((figures / folder).glob("*.csv"))
+        if len(tables) < least:
+            found.append(f"{figures / folder}: {len(tables)} CSV tables, expected at least {least}")
+        found += [f"{t}: no data row" for t in tables if not rows(t)]
+    if (figures / "claims.csv").is_file():
+        status = {(r["dataset"], r["claim"]): r["status"] for r in rows(figures / "claims.csv")}
+        for dataset in plan.targets:
+            for claim in CLAIMS:
+                if status.get((dataset, claim)) not in DECIDED:
+                    found.append(f"claim {claim} on {dataset}: {status.get((dataset, claim), 'absent')!r}, not decided")
+    if (results / "results.csv").is_file():
+        trials = Counter()
+        for row in rows(results / "results.csv"):
+            if row["variant"] in ("", "no_shuffle", "one_epoch") and not row["budget_s"]:
+                trials[(row["dataset"], row["method"], row["variant"], row["n_B"])] += 1
+        for dataset in plan.targets:
+            for method in plan.methods:
+                n_B = str(plan.benchmark_n_B(dataset, method)) if plan.kind(method) == "protocol" else ""
+                want = plan.trials_of(BASE_VARIANT)
+                if trials[(dataset, method, "", n_B)] != want:
+                    found.append(f"{dataset} {method}: {trials[(dataset, method, '', n_B)]} trials in "
+                                 f"results.csv, expected {want}")
+    return found
+
+
+def main(argv: list[str]) -> int:
+    config = argv[1] if len(argv) > 1 else "workflow/config/default.yaml"
+    plan = Plan(yaml.safe_load(Path(config).read_text()))
+    found = problems(plan)
+    for line in found:
+        print(f"check_report: {line}", file=sys.stderr)
+    if not found:
+        print(f"check_report: {plan.figures} is complete")
+    return 1 if found else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

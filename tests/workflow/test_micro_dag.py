@@ -1,0 +1,142 @@
+"""The micro DAG, end to end through Snakemake: every rule runs, the report is built, a second
+run does nothing, a changed setting or a deleted model re-runs exactly what depends on it, and a
+re-run of a training folder reproduces its metrics exactly (determinism on one machine).
+
+The DAG runs from a copy of the workflow (Snakefile, workflow/, data_manifests/) in a temporary
+folder, once per test session (about 2-3 minutes on 2 cores).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from fastsegm.plan import BASE_VARIANT, Plan
+
+REPO = Path(__file__).resolve().parents[2]
+MICRO = "workflow/config/micro.yaml"
+TIMEOUT_S = int(os.environ.get("FASTSEGM_MICRO_DAG_TIMEOUT", "900"))
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
+    done = subprocess.run(command, cwd=workdir, capture_output=True, text=True, timeout=TIMEOUT_S)
+    if check and done.returncode != 0:
+        pytest.fail(f"{' '.join(command)} exited with {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
+    return done
+
+
+def planned_jobs(workdir: Path, *args: str) -> dict[str, int]:
+    """The jobs a dry run would run: rule name -> count (from Snakemake's job stats table)."""
+    out = snakemake(workdir, "-n", *args).stdout
+    if "Nothing to be done" in out:
+        return {}
+    table = out[out.index("Job stats:"):]
+    jobs = {}
+    for line in table.splitlines()[3:]:
+        parts = line.split()
+        if not parts or parts[0] == "total":
+            break
+        jobs[parts[0]] = int(parts[1])
+    return jobs
+
+
+@pytest.fixture(scope="module")
+def micro_run(tmp_path_factory):
+    workdir = tmp_path_factory.mktemp("micro_dag")
+    for name in ("Snakefile", "workflow", "data_manifests"):
+        source = REPO / name
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, workdir / name)
+    began = time.perf_counter()
+    snakemake(workdir, "--configfile", MICRO)
+    seconds = time.perf_counter() - began
+    plan = Plan(yaml.safe_load((workdir / MICRO).read_text()))
+    return workdir, plan, seconds
+
+
+def test_every_rule_runs_and_the_report_is_built(micro_run):
+    workdir, plan, _ = micro_run
+    for path in [*plan.metrics_files(), *plan.timing_files(), *plan.report_files(), plan.results_csv,
+                 plan.timings_csv, plan.per_class_csv, plan.provenance]:
+        assert (workdir / path).is_file(), path
+    rows = list(csv.DictReader((workdir / plan.results_csv).open()))
+    assert len(rows) == len(plan.metrics_files())
+    assert {r["variant"] for r in rows} >= {"", "no_shuffle", "random_init", "one_epoch"}
+    assert any(r["budget_s"] for r in rows)
+    stages = {p.name.split(".")[0] for p in (workdir / plan.root / "benchmarks").rglob("*")}
+    for stage in ("write_synthetic_data", "materialise_splits", "export_test_gt", "pretrain_feature_model",
+                  "make_random_init", "tune_method", "train_method", "finetune_baseline", "predict_models",
+                  "evaluate_predictions", "tabulate_results", "render_report"):
+        assert stage in stages, stage
+    report = (workdir / plan.figures / "report.md").read_text()
+    assert "## Claims" in report and "SPEC.md" not in report
+
+
+def test_a_second_run_does_nothing(micro_run):
+    workdir, _, _ = micro_run
+    assert planned_jobs(workdir, "--configfile", MICRO) == {}
+
+
+def test_changing_one_methods_setting_reruns_that_method_and_the_report(micro_run):
+    workdir, _, _ = micro_run
+    config = yaml.safe_load((workdir / MICRO).read_text())
+    changed = copy.deepcopy(config)
+    changed["methods"]["oos"]["settings"] = {"heads": {"detection": {"sigma": 30}}}
+    (workdir / "changed.yaml").write_text(yaml.safe_dump(changed))
+    jobs = planned_jobs(workdir, "--configfile", "changed.yaml")
+    trials = config["trials"]
+    expected = {"write_method_settings": 1, "train_method_synth_ycbv_oos_base": trials,
+                "predict_models_synth_ycbv_oos_base": trials, "evaluate_predictions_synth_ycbv_oos_base": trials,
+                "tabulate_results": 1, "render_report": 1, "all": 1}
+    # The provenance records the whole config, so it is written again (and only it besides).
+    assert {k: v for k, v in jobs.items() if k != "write_provenance"} == expected
+
+
+def test_deleting_one_model_reruns_only_what_reads_it_and_reproduces_its_metrics(micro_run):
+    workdir, plan, _ = micro_run
+    run = plan.training_run("synth_ycbv", "ours", BASE_VARIANT, 0)
+    before = {path: (workdir / path).read_text() for path in run.metrics_files()}
+    (workdir / run.model_files()[0]).unlink()
+    jobs = planned_jobs(workdir, "--configfile", MICRO)
+    assert jobs == {"train_method_synth_ycbv_ours_base": 1, "predict_models_synth_ycbv_ours_base": 1,
+                    "evaluate_predictions_synth_ycbv_ours_base": 1, "tabulate_results": 1,
+                    "render_report": 1, "all": 1}
+    snakemake(workdir, "--configfile", MICRO)
+    after = {path: (workdir / path).read_text() for path in run.metrics_files()}
+    assert after == before  # same seed, same threads: the same metrics to the last digit
+
+
+def test_a_bad_config_stops_before_any_job_naming_the_key(micro_run):
+    workdir, _, _ = micro_run
+    config = yaml.safe_load((workdir / MICRO).read_text())
+    config["trials"] = "two"
+    (workdir / "bad.yaml").write_text(yaml.safe_dump(config))
+    done = snakemake(workdir, "-n", "--configfile", "bad.yaml", check=False)
+    assert done.returncode != 0
+    message = done.stdout + done.stderr
+    assert "config key trials: 'two' is not of type 'integer'" in message
+    assert "Traceback" not in message
+
+
+def test_the_paper_config_dry_runs_and_names_a_missing_root(micro_run, tmp_path):
+    workdir, _, _ = micro_run
+    done = snakemake(workdir, "-n", "--configfile", "workflow/config/paper.yaml", check=False)
+    assert done.returncode != 0 and "Traceback" not in done.stdout + done.stderr
+    assert re.search(r"datasets\.ycbv\.root is not set.*README\.md", done.stdout + done.stderr)
+    weights = tmp_path / "coco.pth"
+    weights.write_bytes(b"")
+    for name in ("ycbv", "ho3d"):
+        (tmp_path / name).mkdir()
+    done = snakemake(workdir, "-n", "--configfile", "workflow/config/paper.yaml", "--config",
+                     f"ycbv_root={tmp_path / 'ycbv'}", f"ho3d_root={tmp_path / 'ho3d'}", f"coco_weights={weights}")
+    assert "import_feature_model" in done.stdout and "render_report" in done.stdout

@@ -1,0 +1,126 @@
+"""fastsegm.plan: the config schema (types, unknown keys, defaults), the grid and its file names."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from fastsegm.plan import BASE_VARIANT, Plan, PlanError, check_config
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "workflow" / "config"
+
+
+def _config(name: str) -> dict:
+    return yaml.safe_load((CONFIG_DIR / f"{name}.yaml").read_text())
+
+
+@pytest.fixture(scope="module")
+def tiny() -> Plan:
+    return Plan(_config("default"))
+
+
+def test_every_shipped_config_is_valid():
+    for name in ("default", "micro"):
+        Plan(_config(name))
+    paper = _config("paper")
+    Plan({**paper, "ycbv_root": "/d/ycbv", "ho3d_root": "/d/ho3d", "coco_weights": "/w/coco.pth"})
+
+
+def test_defaults_fill_missing_keys():
+    filled = check_config({"run": "x"})
+    assert filled["trials"] == 3 and filled["threads"]["train"] == 1
+    assert filled["synthetic"] == {"enabled": True, "scale": "tiny", "seed": 0}
+    assert list(filled["methods"])[:3] == ["ours", "ours_serial", "oos"]
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"trials": 0}, "trials"),
+    ({"trials": "3"}, "trials"),
+    ({"trails": 3}, "(top level)"),
+    ({"methods": {"ours": {"protocol": "ours", "heads": "falkon"}}}, "methods.ours"),
+    ({"methods": {"full": {"baseline": "full", "head": "falkon"}}}, "methods.full"),
+    ({"methods": {"x": {"baseline": "fulll"}}}, "methods.x.baseline"),
+    ({"protocol_settings": {"defaults": {"BS": 2.5}}}, "protocol_settings.defaults.BS"),
+    ({"protocol_settings": {"defaults": {"heads": {"rpn": {"sigma": -1}}}}},
+     "protocol_settings.defaults.heads.rpn.sigma"),
+    ({"baseline_settings": {"lr": "1e-3"}}, "baseline_settings.lr"),
+    ({"baseline_settings": {"hflip": False}}, "baseline_settings"),
+    ({"pretrain": {"settings": {"hflip": "no"}}}, "pretrain.settings.hflip"),
+])
+def test_a_bad_value_names_its_key(change, key):
+    config = {**_config("default"), **change}
+    with pytest.raises(PlanError, match=f"config key {re.escape(key)}[ :]"):
+        Plan(config)
+
+
+def test_variants_and_tuning_name_existing_methods():
+    with pytest.raises(PlanError, match="variants.no_shuffle: 'ourz'"):
+        Plan({**_config("default"), "variants": {"no_shuffle": ["ourz"]}})
+    with pytest.raises(PlanError, match="random_init: 'full' is a baseline"):
+        Plan({**_config("default"), "variants": {"random_init": ["full"]}})
+    with pytest.raises(PlanError, match="tuning.methods"):
+        Plan({**_config("default"), "tuning": {"methods": ["full"]}})
+
+
+def test_paper_config_without_a_root_names_the_key_and_the_readme_section():
+    paper = _config("paper")
+    with pytest.raises(PlanError, match=r"datasets.ycbv.root is not set.*ycbv_root=DIR.*README.md"):
+        Plan(paper)
+    with pytest.raises(PlanError, match=r"coco_weights is not set.*README.md"):
+        Plan({**paper, "ycbv_root": "/d/ycbv", "ho3d_root": "/d/ho3d"})
+
+
+def test_tiny_grid(tiny):
+    runs = tiny.training_runs
+    counts = {}
+    for run in runs:
+        counts[(run.method, run.variant)] = counts.get((run.method, run.variant), 0) + 1
+    # Two datasets; three trials of what the claims use, one of the budget curves and the control.
+    assert counts[("ours", BASE_VARIANT)] == 6 and counts[("ours", "random_init")] == 2
+    assert counts[("full", "no_shuffle")] == 6 and counts[("full", "budgets")] == 2
+    assert ("store_features", "no_shuffle") not in counts
+    ours = tiny.training_run("synth_ycbv", "ours", BASE_VARIANT, 1)
+    assert ours.models == ("model_nB2", "model_nB5", "model_nB10") and ours.seed == 1
+    assert ours.folder == "results/tiny/synth_ycbv/ours/base/trial1"
+    assert tiny.training_run("synth_ycbv", "ours_serial", BASE_VARIANT, 0).models == ("model_nB10",)
+    assert tiny.training_run("synth_ho3d", "ours", "no_shuffle", 0).models == ("model_nB10",)
+    assert tiny.training_run("synth_ycbv", "full", BASE_VARIANT, 0).models == ("model", "one_epoch")
+    assert tiny.training_run("synth_ycbv", "full", "budgets", 0).models == (
+        "budget_1s", "budget_2s", "budget_5s", "budget_10s")
+    assert len(set(tiny.metrics_files())) == len(tiny.metrics_files())
+    with pytest.raises(PlanError, match="no variant 'random_init'"):
+        tiny.training_run("synth_ycbv", "full", "random_init", 0)
+
+
+def test_settings_resolve_per_dataset_and_method(tiny):
+    ours = json.loads(tiny.settings_json("synth_ycbv", "ours"))["defaults"]
+    assert ours["BS"] == 500 and ours["n_B"] == [2, 5, 10] and ours["benchmark_n_B"] == 10
+    assert json.loads(tiny.settings_json("synth_ycbv", "oos"))["defaults"]["n_B"] == [10]
+    full = json.loads(tiny.settings_json("synth_ycbv", "full"))
+    assert full["epochs"] == 2 and "time_budgets" not in full
+    assert json.loads(tiny.settings_json("synth_ycbv", "output_layers"))["epochs"] == 4
+
+
+def test_changing_one_method_changes_only_its_settings(tiny):
+    config = copy.deepcopy(_config("default"))
+    config["methods"]["oos"]["settings"] = {"heads": {"detection": {"sigma": 40}}}
+    config["baseline_settings"]["epochs"]["synth_ho3d"]["full"] = 3
+    changed = Plan(config)
+    differ = {(d, m) for d in tiny.targets for m in tiny.methods
+              if tiny.settings_json(d, m) != changed.settings_json(d, m)}
+    assert differ == {("synth_ycbv", "oos"), ("synth_ho3d", "oos"), ("synth_ho3d", "full")}
+
+
+def test_a_new_head_is_a_row_of_its_own(tiny):
+    config = copy.deepcopy(_config("default"))
+    config["methods"]["ours_ridge"] = {"protocol": "ours", "head": "ridge", "label": "Ours (ridge)"}
+    plan = Plan(config)
+    rows = plan.report_methods()["methods"]
+    assert [r["name"] for r in rows][-1] == "ours_ridge" and rows[-1]["head"] == "ridge"
+    assert plan.training_run("synth_ycbv", "ours_ridge", BASE_VARIANT, 0).folder.endswith("ours_ridge/base/trial0")
+    assert plan.head("full") is None and plan.head("ours") == "falkon"
