@@ -397,7 +397,7 @@ class Plan:
                 row.update(baseline=entry["baseline"])
             methods.append(row)
         return {"methods": methods, "variants": {k: list(v) for k, v in self.config["variants"].items()},
-                "trials": int(self.config["trials"])}
+                "trials": int(self.config["trials"]), "variant_trials": dict(self.config["variant_trials"])}
 
     def report_files(self) -> list[str]:
         """The report's files the DAG declares: report.md, the claims and one trade-off figure per dataset."""

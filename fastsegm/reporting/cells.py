@@ -183,17 +183,30 @@ def _pick_benchmark(configs: dict[tuple, list[Run]], preferred: tuple[int, str] 
     return key, f"n_B = {choice} ({why}; sweep {n_Bs})"
 
 
+def _expected(n_expected: int | None, variant_trials: Mapping[str, int], variant: str | None,
+              budget_s: float | None) -> int | None:
+    """The trials one configuration should have: the variant's (or the budget points') own count
+    when the run gives it fewer, else the run's."""
+    if n_expected is None:
+        return None
+    if budget_s is not None and "budgets" in variant_trials:
+        return variant_trials["budgets"]
+    return variant_trials.get(variant or "base", n_expected)
+
+
 def build_results(runs: list[Run], n_expected: int | None, trials_source: str = "",
                   preferred_n_B: Mapping[str, Mapping[str, tuple[int, str]]] | None = None,
-                  baselines: Iterable[str] = ()) -> ResultSet:
+                  baselines: Iterable[str] = (), variant_trials: Mapping[str, int] | None = None) -> ResultSet:
     """Cells and curves of every dataset in `runs`.
 
     preferred_n_B[dataset][method] = (n_B, where it comes from): the n_B that makes the benchmark
     cell when a sweep was run (the methods file's benchmark_n_B, else the paper's). baselines: the
     Mask R-CNN methods; each without a one-epoch run gets an `@one_epoch` cell copied from its
-    benchmark cell, with a note saying so.
+    benchmark cell, with a note saying so. variant_trials: fewer expected trials per variant
+    ("random_init", "no_shuffle") or for the budget points ("budgets").
     """
     preferred_n_B = preferred_n_B or {}
+    variant_trials = dict(variant_trials or {})
     grouped: dict[str, dict[str, dict[tuple, list[Run]]]] = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
     for run in runs:
         grouped[run.meta["dataset"]][cell_name(run.meta)][_config_key(run.meta)].append(run)
@@ -206,9 +219,11 @@ def build_results(runs: list[Run], n_expected: int | None, trials_source: str = 
         for name, configs in sorted(by_name.items()):
             method, _, variant = name.partition("@")
             key, note = _pick_benchmark(configs, prefs.get(method), variant or None)
-            cells[dataset][name] = summarise(name, dataset, configs[key], n_expected,
+            cells[dataset][name] = summarise(name, dataset, configs[key],
+                                             _expected(n_expected, variant_trials, variant or None, key[3]),
                                              _config_dict(key), note)
-            curve = _curve(dataset, name, configs, n_expected)
+            curve = _curve(dataset, name, configs,
+                           lambda k, v=variant or None: _expected(n_expected, variant_trials, v, k[3]))
             if curve:
                 curves[dataset][name] = curve
         for baseline in baselines:
@@ -244,7 +259,8 @@ def _config_dict(key: tuple) -> dict[str, Any]:
     return dict(zip(("method", "variant", "n_B", "budget_s", "shuffle"), key))
 
 
-def _curve(dataset: str, name: str, configs: dict[tuple, list[Run]], n_expected: int | None) -> list[Cell]:
+def _curve(dataset: str, name: str, configs: dict[tuple, list[Run]],
+           n_expected: Callable[[tuple], int | None]) -> list[Cell]:
     """The trade-off points of one cell name: over its time budgets if it has budget runs (the
     baselines' checkpoints), else over its n_B sweep (two points at least)."""
     keys = [k for k in configs if k[3] is not None]
@@ -254,7 +270,7 @@ def _curve(dataset: str, name: str, configs: dict[tuple, list[Run]], n_expected:
             return []
     points = []
     for key in keys:
-        cell = summarise(name, dataset, configs[key], n_expected, _config_dict(key))
+        cell = summarise(name, dataset, configs[key], n_expected(key), _config_dict(key))
         if cell.stat("after_acquisition_s").mean is None and key[3] is not None:
             # A budget checkpoint without timing rows: its budget is the best time we have.
             cell.values["after_acquisition_s"] = Stat(float(key[3]), 0.0, 0)

@@ -32,7 +32,7 @@ PAPER_HEAD = "falkon"
 MAIN_ROLE = "ours"
 KINDS = ("protocol", "baseline")
 _METHOD_KEYS = ("name", "label", "color", "kind", "protocol", "baseline", "head", "benchmark_n_B")
-_TOP_KEYS = ("methods", "variants", "trials")
+_TOP_KEYS = ("methods", "variants", "trials", "variant_trials")
 #: How a variant changes a row's label, per kind of method ({label} is the method's label). The
 #: wording says what the workflow does for the variant, which differs between kinds.
 VARIANT_WORDING = {
@@ -70,6 +70,8 @@ class MethodTable:
     trials: int | None
     where: str
     roles: dict[str, str]            # role -> the method playing it
+    # Fewer trials for some configurations: "random_init", "no_shuffle", "budgets" (budget points).
+    variant_trials: dict[str, int] = dataclasses.field(default_factory=dict)
 
     def get(self, method: str) -> Method | None:
         return next((m for m in self.methods if m.name == method), None)
@@ -180,6 +182,11 @@ def load_methods(path: str | Path) -> MethodTable:
     trials = data.get("trials")
     if trials is not None and (isinstance(trials, bool) or not isinstance(trials, int) or trials < 1):
         raise ValueError(f"{where}: trials = {trials!r}: expected an integer >= 1")
+    variant_trials = data.get("variant_trials") or {}
+    if not isinstance(variant_trials, Mapping) or any(
+            isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in variant_trials.values()):
+        raise ValueError(f"{where}: variant_trials = {variant_trials!r}: expected a mapping of variant -> "
+                         f"an integer >= 1")
     roles: dict[str, str] = {}
     for method in methods:
         role = method.role
@@ -191,4 +198,5 @@ def load_methods(path: str | Path) -> MethodTable:
                              f"({method.kind} {role}, head {PAPER_HEAD}); name one of them {role!r}")
         if held is None or method.name == role:
             roles[role] = method.name
-    return MethodTable(methods, {str(k): list(v) for k, v in variants.items()}, trials, where, roles)
+    return MethodTable(methods, {str(k): list(v) for k, v in variants.items()}, trials, where, roles,
+                       {str(k): int(v) for k, v in variant_trials.items()})

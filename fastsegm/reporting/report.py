@@ -94,7 +94,8 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     else:
         n_expected, source = expected_trials(collected.provenance, runs, trials)
     datasets = sorted({r.meta["dataset"] for r in runs})
-    measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published), methods.baselines)
+    measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published), methods.baselines,
+                             methods.variant_trials)
     paper = published_results(published)
 
     files: list[str] = []
