@@ -36,8 +36,8 @@ from pathlib import Path  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 COLUMNS = ("seed", "threads", "protocol", "network", "split", "images",
            "mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")
-#: Evaluation split name -> the micro split files it concatenates.
-EVAL_SPLITS = {"test": ("test",), "test_val": ("test", "val")}
+#: Evaluation splits of the micro synth_ycbv set (test_val is written by `build_micro`).
+EVAL_SPLITS = ("test", "test_val")
 
 
 def _int_list(text: str) -> list[int]:
@@ -50,17 +50,6 @@ def _int_list(text: str) -> list[int]:
     return values
 
 
-def write_eval_splits(micro, out_dir: Path) -> dict[str, Path]:
-    """Split files of EVAL_SPLITS under `out_dir`, from the micro synth_ycbv splits; name -> path."""
-    paths = {}
-    for name, parts in EVAL_SPLITS.items():
-        lines = [line for part in parts for line in micro.split("synth_ycbv", part).read_text().splitlines()
-                 if line.strip()]
-        paths[name] = out_dir / f"{name}.txt"
-        paths[name].write_text("".join(f"{line}\n" for line in lines))
-    return paths
-
-
 def measure(seed: int, threads: int, base: Path) -> list[dict]:
     """Rows of COLUMNS for one pre-training seed at `threads` torch threads, built under `base`."""
     import torch
@@ -70,7 +59,7 @@ def measure(seed: int, threads: int, base: Path) -> list[dict]:
 
     torch.set_num_threads(threads)
     micro = build_micro(base, seed=seed)
-    splits = write_eval_splits(micro, base)
+    splits = {name: micro.split("synth_ycbv", name) for name in EVAL_SPLITS}
     found = run_end_to_end(micro, base / "end_to_end", splits)
     rows = []
     for (network, protocol), result in sorted(found.items()):

@@ -26,6 +26,9 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+# The method config's merge rule (torch-free): nested mappings merge key by key, the rest replaces.
+from fastsegm.protocols.method_config import merge
+
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "workflow" / "schemas" / "config.schema.yaml"
 #: The variant of a method's own configuration (the folder name; meta.variant is null for it).
 BASE_VARIANT = "base"
@@ -42,17 +45,6 @@ class PlanError(ValueError):
 def budget_label(budget: float) -> str:
     """The file label of a time budget in seconds: 5 -> '5', 2.5 -> '2.5' (as `fastsegm finetune`)."""
     return f"{float(budget):g}"
-
-
-def merge(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
-    """`update` over `base`: nested mappings merge key by key, anything else replaces."""
-    merged = copy.deepcopy(dict(base))
-    for key, value in update.items():
-        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
-            merged[key] = merge(merged[key], value)
-        else:
-            merged[key] = copy.deepcopy(value)
-    return merged
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,6 +20,10 @@ MICRO_PRESET_OPTIONS = {"width": 32, "head_width": 64, "bottleneck": 16, "mask_w
 #: Pre-training steps at micro scale: enough for features that transfer (at 80 steps Ours scored
 #: 3.5 mAP50 segm against 0.7 for random features; at 800, 27.6), about 40 s on one core.
 MICRO_PRETRAIN_ITERATIONS = 800
+#: Pre-training learning rate: half the tiny default (2e-3 at 4 images a step) for 2 images a step.
+#: At 2e-3, 800 steps were a gamble (issue 14, benchmarks/micro_margins.py): pre-training seed 0
+#: gave 13-21 mAP50 segm on the held-out frames, seed 1 gave 2-7, barely above random features.
+MICRO_PRETRAIN_LR = 1e-3
 #: A method config for micro data: 10 training images, so BS and M shrink with them.
 MICRO_METHOD_CONFIG = {
     "defaults": {
@@ -65,9 +69,14 @@ def build_micro(base: Path, seed: int = 0) -> MicroData:
     run_cli("synth", "--scale", "micro", "--out", root, "--only", "synth_feature,synth_ycbv")
     for name in ("synth_feature", "synth_ycbv"):
         run_cli("splits", "--dataset", name, "--root", root / name, "--out", splits / name)
+    # test_val: the 6 keyframes and the 40 validation frames of the same test scenes, none of them
+    # trained on; the end-to-end test scores on it, 6 images alone being too few (issue 14).
+    held_out = [line for which in ("test", "val")
+                for line in (splits / "synth_ycbv" / f"{which}.txt").read_text().splitlines() if line.strip()]
+    (splits / "synth_ycbv" / "test_val.txt").write_text("".join(f"{line}\n" for line in held_out))
     pretrain_config = base / "pretrain.yaml"
     pretrain_config.write_text(yaml.safe_dump({
-        "iterations": MICRO_PRETRAIN_ITERATIONS, "batch_size": 2, "warmup_iterations": 10,
+        "iterations": MICRO_PRETRAIN_ITERATIONS, "batch_size": 2, "lr": MICRO_PRETRAIN_LR, "warmup_iterations": 10,
         "checkpoint_every": 1000, "preset_options": MICRO_PRESET_OPTIONS}))
     pretrained = base / "pretrained.pt"
     run_cli("pretrain", "--dataset", "synth_feature", "--root", root / "synth_feature",

@@ -124,3 +124,11 @@ def test_a_new_head_is_a_row_of_its_own(tiny):
     assert [r["name"] for r in rows][-1] == "ours_ridge" and rows[-1]["head"] == "ridge"
     assert plan.training_run("synth_ycbv", "ours_ridge", BASE_VARIANT, 0).folder.endswith("ours_ridge/base/trial0")
     assert plan.head("full") is None and plan.head("ours") == "falkon"
+
+
+def test_plan_is_torch_free():
+    import subprocess
+    import sys
+
+    code = "import sys, fastsegm.plan; sys.exit('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
