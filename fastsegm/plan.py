@@ -348,6 +348,14 @@ class Plan:
                 for dataset in self.targets for method in self.methods
                 for variant in self.variants_of(method) for trial in range(self.trials_of(variant))]
 
+    def training_groups(self) -> list[list[TrainingRun]]:
+        """The training runs grouped by (dataset, method, variant): a group's trials differ only
+        in their seed (one rule serves them; one prediction job predicts them all)."""
+        groups: dict[tuple[str, str, str], list[TrainingRun]] = {}
+        for run in self.training_runs:
+            groups.setdefault((run.dataset, run.method, run.variant), []).append(run)
+        return list(groups.values())
+
     @property
     def needs_random_init(self) -> bool:
         return bool(self.config["variants"].get("random_init"))

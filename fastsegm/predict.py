@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import torch
 
@@ -188,6 +188,20 @@ def predict_index(index_path: str | os.PathLike, dataset: Any, root: str | os.Pa
     FileNotFoundError / ValueError naming the file for a bad index, model, split or dataset, and
     ValueError when a listed model's file is not of the kind the index says.
     """
+    summary = predict_indexes([(index_path, out_dir)], dataset, root, split_file, device, progress,
+                              pretrained, batch_size)
+    return {name: value for (_, name), value in summary.items()}
+
+
+def predict_indexes(folders: Sequence[tuple[str | os.PathLike, str | os.PathLike]], dataset: Any,
+                    root: str | os.PathLike, split_file: str | os.PathLike,
+                    device: str | torch.device | None = None, progress: bool = True,
+                    pretrained: str | os.PathLike | None = None, batch_size: int = 1) -> dict[tuple, Any]:
+    """`predict_index` over several training folders in one pass: (models.json, out_dir) pairs.
+
+    Kernel-heads models of every folder that sit on one network share its trunk (the trials of a
+    method, for instance). Returns {(out_dir, name): summary} in the folders' and indexes' order.
+    """
     from fastsegm.baselines.inference import FinetunedPredictor
     from fastsegm.baselines.validation import predict_records
     from fastsegm.data import open_split, write_predictions
@@ -195,17 +209,17 @@ def predict_index(index_path: str | os.PathLike, dataset: Any, root: str | os.Pa
     from fastsegm.model_index import read_models_index
     from fastsegm.models import load_pretrained
 
-    entries = read_models_index(index_path)
+    entries = [{**entry, "out_dir": str(out_dir)} for index_path, out_dir in folders
+               for entry in read_models_index(index_path)]
     device = _device_of(device)
-    out_dir = Path(out_dir)
     split = open_split(dataset, root, split_file, train=False, progress=progress)
-    summary: dict[str, Any] = {}
+    summary: dict[tuple, Any] = {}
 
     def finish(entry: dict[str, Any], records: list[dict[str, Any]]) -> None:
-        out = out_dir / f"{entry['name']}.json"
+        out = Path(entry["out_dir"]) / f"{entry['name']}.json"
         write_predictions(out, records)
-        summary[entry["name"]] = {"kind": entry["model_kind"], "images": len(split),
-                                  "detections": len(records), "out": str(out)}
+        summary[(entry["out_dir"], entry["name"])] = {"kind": entry["model_kind"], "images": len(split),
+                                                      "detections": len(records), "out": str(out)}
         log.info("%s: %d detections on %d images (%s model %s)", out, len(records), len(split),
                  entry["model_kind"], entry["path"])
 
@@ -227,4 +241,4 @@ def predict_index(index_path: str | os.PathLike, dataset: Any, root: str | os.Pa
                                   desc=f"predict {entry['name']}, {Path(split_file).name}")
         finish(entry, records)
         del model
-    return {name: summary[name] for name in (e["name"] for e in entries)}
+    return {key: summary[key] for key in ((e["out_dir"], e["name"]) for e in entries)}

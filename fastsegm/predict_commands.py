@@ -16,13 +16,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "OUT_DIR/{name}.json, the same records as one --model call per model.")
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--model", help="model file (fastsegm finetune / fastsegm train); writes --out")
-    which.add_argument("--models", metavar="MODELS_JSON",
-                       help="a training folder's models.json (fastsegm train / finetune); writes --out-dir")
+    which.add_argument("--models", metavar="MODELS_JSON", nargs="+",
+                       help="training folders' models.json (fastsegm train / finetune), one process for all; "
+                            "writes --out-dir (one folder per models.json, in the same order)")
     parser.add_argument("--dataset", required=True, help="manifest name (e.g. synth_ycbv) or path")
     parser.add_argument("--root", required=True, help="dataset folder")
     parser.add_argument("--split", required=True, help="split list file (e.g. test.txt)")
     parser.add_argument("--out", help="with --model: the predictions JSON to write (atomically)")
-    parser.add_argument("--out-dir", help="with --models: the folder of the predictions, {name}.json per model")
+    parser.add_argument("--out-dir", nargs="+",
+                        help="with --models: the folder(s) of the predictions, {name}.json per model")
     parser.add_argument("--pretrained", help="kernel heads only: the pre-trained model file they sit on, "
                                              "when their metadata does not name it")
     parser.add_argument("--batch-size", type=int, default=1, help="images per forward pass (default 1)")
@@ -35,7 +37,7 @@ def run_predict(args: argparse.Namespace) -> int:
     import json
 
     from fastsegm.determinism import configure_torch
-    from fastsegm.predict import predict_index, predict_split
+    from fastsegm.predict import predict_indexes, predict_split
 
     configure_torch(args.threads)
     if args.batch_size < 1:
@@ -43,10 +45,13 @@ def run_predict(args: argparse.Namespace) -> int:
     if args.models is not None:
         if args.out_dir is None or args.out is not None:
             raise ValueError("--models writes one file per model: give --out-dir (not --out)")
-        summary = predict_index(args.models, args.dataset, args.root, args.split, args.out_dir,
-                                device=args.device, progress=not getattr(args, "quiet", False),
-                                pretrained=args.pretrained, batch_size=args.batch_size)
-        print(json.dumps(summary))
+        if len(args.out_dir) != len(args.models):
+            raise ValueError(f"--models names {len(args.models)} index file(s) but --out-dir {len(args.out_dir)} "
+                             f"folder(s): give one folder per models.json")
+        summary = predict_indexes(list(zip(args.models, args.out_dir)), args.dataset, args.root, args.split,
+                                  device=args.device, progress=not getattr(args, "quiet", False),
+                                  pretrained=args.pretrained, batch_size=args.batch_size)
+        print(json.dumps({f"{folder}/{name}.json": value for (folder, name), value in summary.items()}))
         return 0
     if args.out is None or args.out_dir is not None:
         raise ValueError("--model writes one file: give --out (not --out-dir)")

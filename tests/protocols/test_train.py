@@ -181,7 +181,17 @@ def test_predict_models_command(trained, micro, tmp_path, capsys):
     assert main([*common, "--models", str(out / "models.json"), "--out-dir", str(tmp_path / "p")]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["model_nB2.json", "model_nB3.json"]
-    assert summary["model_nB3"]["kind"] == "kernel_heads"
+    assert summary[f"{tmp_path / 'p'}/model_nB3.json"]["kind"] == "kernel_heads"
+    # Several folders in one process (the trials of a method): each gets what it gets alone.
+    ours, _ = trained["ours"]
+    assert main([*common, "--models", str(ours / "models.json"), str(out / "models.json"),
+                 "--out-dir", str(tmp_path / "a"), str(tmp_path / "b")]) == 0
+    capsys.readouterr()
+    for name in ("model_nB2.json", "model_nB3.json"):
+        assert (tmp_path / "b" / name).read_bytes() == (tmp_path / "p" / name).read_bytes()
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["model_nB2.json", "model_nB3.json"]
+    assert main([*common, "--models", str(out / "models.json"), "--out-dir", "x", "y"]) == 2
+    assert "one folder per models.json" in capsys.readouterr().err
     assert main([*common, "--models", str(out / "models.json"), "--out", str(tmp_path / "x.json")]) == 2
     assert "give --out-dir (not --out)" in capsys.readouterr().err
     assert main([*common, "--models", str(tmp_path / "missing.json"), "--out-dir", str(tmp_path / "q")]) == 2

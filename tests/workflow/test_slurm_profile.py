@@ -10,9 +10,10 @@ cluster it cannot query). The test knows no rule: whatever `rule all` builds is 
 What is compared (the rule the helpers below implement):
 - results/{run}/ and paper_figures/{run}/ hold the same files in both runs, leaving out the
   folders logs/, benchmarks/ and timings/ (clock readings, host names).
-- Under results/{run}/, every text file is compared, except files whose name says they hold
-  timings (`timing` in the name) or come from a model cut at a wall-clock budget (`budget` in the
-  name). JSON files are compared as data, without the keys that hold clock readings or name the
+- Under results/{run}/, every text file is compared, except files whose path says they hold
+  clock readings (`timing` or `provenance` in the file or a folder name: phase timings, the
+  run's date, host and git revision) or come from a model cut at a wall-clock budget (`budget` in
+  the name, e.g. the `budgets` variant). JSON files are compared as data, without the keys that hold clock readings or name the
   machine: `provenance`, and keys with a word (split on `_`) in VOLATILE_WORDS (e.g. `train_s`,
   `date`, `host`); a JSON whose `meta.budget_s` is set is skipped (a wall-clock budget result).
   CSV files are compared cell by cell, without VOLATILE_WORDS columns and without rows whose
@@ -52,8 +53,9 @@ USABLE_STATES = ("idle", "mixed", "allocated", "completing")
 
 #: Folders anywhere under results/{run}/ or paper_figures/{run}/ that are not compared at all.
 EXCLUDED_DIRS = frozenset({"logs", "benchmarks", "timings", ".snakemake"})
-#: A file whose name holds one of these is not compared by content (it holds clock readings).
-EXCLUDED_NAME_PARTS = ("timing", "budget")
+#: A file whose name, or a folder's name in its path, holds one of these is not compared by content:
+#: it holds clock readings, or comes from a model cut at a wall-clock budget.
+EXCLUDED_NAME_PARTS = ("timing", "provenance", "budget")
 #: JSON keys / CSV columns with one of these `_`-separated words hold clock readings or name the
 #: machine ("s" is the project's suffix for seconds: train_s, budget_s).
 VOLATILE_WORDS = frozenset({"provenance", "date", "time", "times", "timing", "timings", "timestamp",
@@ -122,9 +124,13 @@ def output_files(root: Path) -> set[str]:
             if path.is_file() and not EXCLUDED_DIRS.intersection(path.relative_to(root).parts[:-1])}
 
 
-def content_difference(local: Path, remote: Path) -> str | None:
-    """How two outputs of the same name differ under the comparison rule (None when they agree)."""
-    if any(part in local.name.lower() for part in EXCLUDED_NAME_PARTS):
+def content_difference(local: Path, remote: Path, root: Path) -> str | None:
+    """How two outputs of the same name differ under the comparison rule (None when they agree).
+
+    `root` is the folder `local` lies in (results/{run}/ of the local run): only the names of the
+    path below it decide the exclusions."""
+    names = [name.lower() for name in local.relative_to(root).parts]
+    if any(part in name for part in EXCLUDED_NAME_PARTS for name in names):
         return None
     a, b = read_text(local), read_text(remote)
     if a is None or b is None:
@@ -233,7 +239,8 @@ def test_micro_dag_same_results_locally_and_on_slurm(tmp_path):
     results = f"results/{run}"
     assert output_files(local / results), f"the micro DAG wrote nothing under {results}/"
     differences = [f"{name}: {why}" for name in sorted(output_files(local / results))
-                   if (why := content_difference(local / results / name, remote / results / name))]
+                   if (why := content_difference(local / results / name, remote / results / name,
+                                                 local / results))]
     assert not differences, "local and SLURM outputs differ:\n" + "\n".join(differences)
 
     table = local / results / "results.csv"
@@ -270,6 +277,7 @@ def test_content_difference_rules(tmp_path):
         "b.json": ('{"meta": {"budget_s": 2}, "mAP50_segm": 1}', '{"meta": {"budget_s": 2}, "mAP50_segm": 3}',
                    False),
         "timing.csv": ("phase,wall_s\nfit,1\n", "phase,wall_s\nfit,2\n", False),
+        "provenance.json": ('{"git_revision": "a"}', '{"git_revision": "b"}', False),
         "r.csv": ("method,mAP70_bbox\nours,1\n", "method,mAP70_bbox\nours,2\n", True),
         "train.txt": ("a\nb\n", "a\nc\n", True),
         "val.txt": ("a\n", "a\n", False),
@@ -279,9 +287,15 @@ def test_content_difference_rules(tmp_path):
         (b / name).write_text(y)
     (a / "w.bin").write_bytes(b"\0\1")
     (b / "w.bin").write_bytes(b"\0\2")
-    found = {name: content_difference(a / name, b / name) is not None for name in cases}
+    found = {name: content_difference(a / name, b / name, a) is not None for name in cases}
     assert found == {name: differs for name, (_, _, differs) in cases.items()}
-    assert content_difference(a / "w.bin", b / "w.bin") is None
+    assert content_difference(a / "w.bin", b / "w.bin", a) is None
+    for folder in ("budgets", "x"):  # a wall-clock-budget variant's folder is left out
+        (a / folder).mkdir(), (b / folder).mkdir()
+        (a / folder / "model.json").write_text("[1]")
+        (b / folder / "model.json").write_text("[2]")
+    assert content_difference(a / "budgets" / "model.json", b / "budgets" / "model.json", a) is None
+    assert content_difference(a / "x" / "model.json", b / "x" / "model.json", a) is not None
 
 
 def test_output_files_leaves_out_logs_and_benchmarks(tmp_path):

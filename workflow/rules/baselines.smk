@@ -13,8 +13,9 @@ def finetune_options(run):
     return f"--val {split_file(run.dataset, 'val')} --one-epoch-snapshot"
 
 
-for _run in PLAN.training_runs:
-    if _run.kind != "baseline" or _run.trial != 0:
+for _group in PLAN.training_groups():
+    _run = _group[0]
+    if _run.kind != "baseline":
         continue
     _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
     _tag = f"{_run.dataset}_{_run.method}_{_run.variant}"

@@ -1,40 +1,43 @@
-# Prediction and evaluation, one job per training folder each, then the tidy tables.
-#   predict_models        every model of the folder in one process: the frozen network loaded
-#                         once, its trunk computed once per test image for the models it shares
-#   evaluate_predictions  every prediction of the folder against the test ground truth (no torch)
+# Prediction, evaluation, then the tidy tables.
+#   predict_models        every model of a method's variant (all its trials) in one process: the
+#                         frozen network loaded once, its trunk computed once per test image
+#   evaluate_predictions  every prediction of one training folder against the test ground truth
+#                         (no torch)
 #   tabulate_results      every metrics file and timing CSV -> results.csv, timings.csv, per_class.csv
 
-for _run in PLAN.training_runs:
-    if _run.trial != 0:
-        continue
-    _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
-    _tag = f"{_run.dataset}_{_run.method}_{_run.variant}"
+# Prediction runs once per (dataset, method, variant) for all its trials: the trials' kernel heads
+# sit on one network, so its trunk is computed once per test image for all of them.
+for _group in PLAN.training_groups():
+    _tag = f"{_group[0].dataset}_{_group[0].method}_{_group[0].variant}"
 
     rule:
         name:
             f"predict_models_{_tag}"
         input:
-            models=[f"{_folder}/models/{stem}.pt" for stem in _run.models],
-            index=f"{_folder}/models/models.json",
-            test=split_file(_run.dataset, "test"),
+            models=[path for run in _group for path in run.model_files()],
+            indexes=[run.index_file for run in _group],
+            test=split_file(_group[0].dataset, "test"),
         output:
-            [f"{_folder}/predictions/{stem}.json" for stem in _run.models],
+            [path for run in _group for path in run.prediction_files()],
         params:
-            dataset=_run.dataset,
-            root=PLAN.dataset_root(_run.dataset),
-            out=f"{_folder}/predictions",
+            dataset=_group[0].dataset,
+            root=PLAN.dataset_root(_group[0].dataset),
+            out=" ".join(f"{run.folder}/predictions" for run in _group),
         log:
-            f"{R}/logs/predict_models/{_tag}_trial{{trial}}.log",
+            f"{R}/logs/predict_models/{_tag}.log",
         benchmark:
-            f"{R}/benchmarks/predict_models/{_tag}_trial{{trial}}.tsv"
+            f"{R}/benchmarks/predict_models/{_tag}.tsv"
         threads: THREADS["predict"]
         resources:
             mem_mb=minutes(4000, 16000),
-            runtime=minutes(10, 120),
+            runtime=minutes(10, 240),
             gpu=GPU,
         shell:
-            "fastsegm -q predict --models {input.index} --dataset {params.dataset} --root {params.root}"
+            "fastsegm -q predict --models {input.indexes} --dataset {params.dataset} --root {params.root}"
             " --split {input.test} --out-dir {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"
+
+    _run = _group[0]
+    _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
 
     rule:
         name:

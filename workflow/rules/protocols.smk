@@ -70,8 +70,9 @@ def train_options(run):
 
 # One rule per (dataset, method, variant): its model files are named in its output, so deleting
 # one re-runs exactly this training and what reads it.
-for _run in PLAN.training_runs:
-    if _run.kind != "protocol" or _run.trial != 0:
+for _group in PLAN.training_groups():
+    _run = _group[0]
+    if _run.kind != "protocol":
         continue
     _entry = PLAN.methods[_run.method]
     _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
