@@ -383,6 +383,11 @@ class Plan:
     def timing_files(self) -> list[str]:
         return [run.timing_file for run in self.training_runs]
 
+    def tuning_files(self) -> list[str]:
+        """The tune.csv of every tuned (dataset, method): the report shows their grids."""
+        return [f"{self.tuning_dir(d, m)}/tune.csv" for d in self.targets for m in self.methods
+                if self.kind(m) == "protocol" and self.tuned(d, m)]
+
     def report_methods(self) -> dict[str, Any]:
         """What the report needs of the config: methods in table order with label, colour and
         role, the variants, the trial counts (written to methods.yaml by the DAG)."""

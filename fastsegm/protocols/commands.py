@@ -84,6 +84,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                       help="lambda grid")
     tune.add_argument("--modules", help="comma-separated modules to tune (default: all the protocol fits)")
     tune.add_argument("--out", required=True, help="output folder")
+    tune.add_argument("--method", metavar="NAME",
+                      help="the method's name in the workflow's methods table, recorded in tune.csv "
+                           "(default: the protocol's name)")
     tune.set_defaults(func=run_tune)
 
 
@@ -118,6 +121,6 @@ def run_tune(args: argparse.Namespace) -> int:
     modules = [m.strip() for m in args.modules.split(",") if m.strip()] if args.modules else None
     result = tune_protocol(args.protocol, args.model, args.dataset, args.root, args.train_split, args.val_split,
                            args.config or None, args.seed, args.n_b, args.sigma, args.lambdas, args.out,
-                           modules=modules, device=args.device, progress=progress)
+                           modules=modules, device=args.device, progress=progress, method=args.method)
     print(json.dumps(result["best"]))
     return 0

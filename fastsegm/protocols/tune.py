@@ -31,7 +31,7 @@ log = logging.getLogger(__name__)
 METRIC_KEYS = ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")
 #: The metric that picks each module's values: a module is judged by what it outputs.
 DEFAULT_SELECTION = {"rpn": "mAP50_bbox", "detection": "mAP50_bbox", "segmentation": "mAP50_segm"}
-TUNE_COLUMNS = ("dataset", "protocol", "n_B", "seed", "module", "sigma", "lambda", *METRIC_KEYS,
+TUNE_COLUMNS = ("dataset", "method", "protocol", "n_B", "seed", "module", "sigma", "lambda", *METRIC_KEYS,
                 "selection_metric", "selected")
 
 
@@ -79,13 +79,16 @@ def tune_protocol(protocol: Any, pretrained_path: str | os.PathLike, dataset: st
                   train_split: str | os.PathLike, val_split: str | os.PathLike, config: Any, seed: int,
                   n_B: int | None, sigmas: Sequence[float], lambdas: Sequence[float], out_dir: str | os.PathLike,
                   *, modules: Sequence[str] | None = None, selection: Mapping[str, str] | None = None,
-                  device: Any = None, progress: bool = True, batch_size: int = 1) -> dict[str, Any]:
+                  device: Any = None, progress: bool = True, batch_size: int = 1,
+                  method: str | None = None) -> dict[str, Any]:
     """Cross-validate sigma and lambda of each module of `protocol` on `val_split`.
 
     protocol / pretrained_path / dataset / root / train_split / config / seed: as for
     `train_protocol`. val_split: the validation list. n_B: the n_B to tune at (None: the config's
     benchmark_n_B). sigmas / lambdas: the grid, shared by the modules. modules: which modules to
     tune (default: all the protocol fits). selection: module -> metric (DEFAULT_SELECTION).
+    method: the method's name in the workflow's methods table, recorded in tune.csv (default:
+    the protocol's name).
     Writes out_dir/tune.csv and out_dir/best.yaml; features are cached under out_dir/cache.
     Returns {"best": module -> {sigma, lambda}, "rows": the CSV rows}.
     Raises FileNotFoundError / ValueError for bad inputs (unknown module or metric, bad grid).
@@ -132,7 +135,8 @@ def tune_protocol(protocol: Any, pretrained_path: str | os.PathLike, dataset: st
         chosen = max(range(len(scored)), key=lambda i: (scored[i][2][metric], -i))
         best[module] = {"sigma": scored[chosen][0], "lambda": scored[chosen][1]}
         for index, (sigma, lam, scores) in enumerate(scored):
-            rows.append({"dataset": dataset, "protocol": protocol.name, "n_B": n_B, "seed": seed,
+            rows.append({"dataset": dataset, "method": method or protocol.name, "protocol": protocol.name,
+                         "n_B": n_B, "seed": seed,
                          "module": module, "sigma": sigma, "lambda": lam, **scores,
                          "selection_metric": metric, "selected": index == chosen})
     with atomic_open(out_dir / "tune.csv", "w", newline="", encoding="utf-8") as handle:

@@ -39,6 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     report.add_argument("--out", required=True, help="output folder, e.g. paper_figures/tiny")
     report.add_argument("--provenance", action="append", default=[], metavar="FILE",
                         help="a provenance JSON of the run (repeatable), shown in the report")
+    report.add_argument("--tuning", nargs="*", default=[], metavar="TUNE_CSV",
+                        help="the tune.csv files of `fastsegm tune` (one per dataset and method): their "
+                             "grids and choices become the report's tuning tables")
     report.add_argument("--run", default=None, help="use only the rows whose meta.run is this")
     report.add_argument("--trials", type=int, default=None,
                         help="trials each configuration should have (default: the methods file's, else the "
@@ -79,7 +82,7 @@ def run_report(args: argparse.Namespace) -> int:
 
         collected = load_tables(args.results_csv, args.timings_csv, args.provenance, args.run)
     report = build_report(collected, args.out, load_methods(args.methods), run=args.run, trials=args.trials,
-                          claims_path=args.claims, published_path=args.published)
+                          claims_path=args.claims, published_path=args.published, tuning=args.tuning)
     counts: dict[str, int] = {}
     for claim in report.claims:
         counts[claim.status] = counts.get(claim.status, 0) + 1

@@ -27,6 +27,7 @@ from fastsegm.reporting.render import Table, to_csv, to_markdown, write_table
 from fastsegm.reporting.runs import Run, join_runs
 from fastsegm.reporting.tables import paper_tables, stream_table
 from fastsegm.reporting.timings import after_acquisition_table, extraction_fps_table, phase_table
+from fastsegm.reporting.tuning import tuning_tables
 
 
 @dataclasses.dataclass
@@ -42,6 +43,7 @@ class Report:
     claims: list[ClaimResult]
     paper_claims: list[ClaimResult]
     tables: list[Table]
+    tuning_tables: list[Table]
     timing_tables: list[Table]
     figures: dict[str, list[str]]
     files: list[str]
@@ -78,12 +80,14 @@ def benchmark_n_B(runs: list[Run], methods: MethodTable,
 def build_report(collected: Collected, out_dir: str | os.PathLike, methods: MethodTable,
                  run: str | None = None, trials: int | None = None,
                  claims_path: str | os.PathLike | None = None,
-                 published_path: str | os.PathLike | None = None) -> Report:
+                 published_path: str | os.PathLike | None = None,
+                 tuning: list[str | os.PathLike] | tuple = ()) -> Report:
     """Compute the report of `collected` and write it under `out_dir`.
 
     methods: the methods file (labels, order, colours, roles, benchmark n_B, trials). run: the run's
     name for the title (default: the runs in the rows). trials: the expected trial count (default:
-    the methods file's, else the provenance's, else the most seen). Raises ValueError on bad input.
+    the methods file's, else the provenance's, else the most seen). tuning: the tune.csv files of
+    the run's tuned methods (their grids become tables). Raises ValueError on bad input.
     """
     out = Path(out_dir)
     runs = join_runs(collected.metrics, collected.timings)
@@ -101,7 +105,8 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     files: list[str] = []
     tables = paper_tables(measured, paper, published, methods)
     tables += [stream_table(d, measured, paper, published, methods, n_B=_stream_n_B(spec)) for d in datasets]
-    for table in tables:
+    tuned = tuning_tables(tuning, methods)
+    for table in tables + tuned:
         files += [str(p.relative_to(out)) for p in write_table(table, out / "tables").values()]
     timing_tables = [phase_table(runs, n_expected, methods),
                      extraction_fps_table(collected.timings, published, methods),
@@ -130,7 +135,7 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     write_text(out / "claims.csv", to_csv(Table("claims", "", [], [], claim_rows)))
     files.append("claims.csv")
     report = Report(out, run, collected, methods, measured, published, claims, paper_claims, tables,
-                    timing_tables, figures, files)
+                    tuned, timing_tables, figures, files)
     write_text(out / "report.md", render_report(report, spec))
     return report
 
@@ -221,6 +226,13 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
     for table in report.tables:
         lines += [to_markdown(table, heading=f"### {table.title}").rstrip(),
                   "", f"Files: [CSV](tables/{table.name}.csv), [Markdown](tables/{table.name}.md), "
+                  f"[LaTeX](tables/{table.name}.tex)", ""]
+    lines += ["## Tuning", ""]
+    if not report.tuning_tables:
+        lines += ["No tuning in this run: every method trained with the sigma / lambda of its config.", ""]
+    for table in report.tuning_tables:
+        lines += [to_markdown(table, heading=f"### {table.title}").rstrip(), "",
+                  f"Files: [CSV](tables/{table.name}.csv), [Markdown](tables/{table.name}.md), "
                   f"[LaTeX](tables/{table.name}.tex)", ""]
     lines += ["## Figures", ""]
     if not report.figures:

@@ -18,11 +18,12 @@ from fastsegm.models.random_init import write_random_init
 MICRO_PRESET_OPTIONS = {"width": 32, "head_width": 64, "bottleneck": 16, "mask_width": 16,
                         "rpn_post_nms_top_n_train": 100, "box_batch_size_per_image": 32}
 #: Pre-training steps at micro scale: enough for features that transfer (at 80 steps Ours scored
-#: 3.5 mAP50 segm against 0.7 for random features; at 800, 27.6), about 40 s on one core.
+#: 3.5 mAP50 segm against 0.7 for random features), about 40 s on one core.
 MICRO_PRETRAIN_ITERATIONS = 800
 #: Pre-training learning rate: half the tiny default (2e-3 at 4 images a step) for 2 images a step.
 #: At 2e-3, 800 steps were a gamble (issue 14, benchmarks/micro_margins.py): pre-training seed 0
-#: gave 13-21 mAP50 segm on the held-out frames, seed 1 gave 2-7, barely above random features.
+#: gave 13-21 mAP50 segm on the held-out frames, seed 1 gave 2-7, barely above random features
+#: (0.1-2.5); at 1e-3 every protocol scored 8-35 over seeds 0, 1, 2 x torch threads 1, 2.
 MICRO_PRETRAIN_LR = 1e-3
 #: A method config for micro data: 10 training images, so BS and M shrink with them.
 MICRO_METHOD_CONFIG = {

@@ -21,9 +21,10 @@ PROTOCOLS = ("ours", "ours_serial", "oos")
 EVAL_SPLIT = "test_val"
 #: Points of mAP50 segm on EVAL_SPLIT the pre-trained features must win by. Measured by
 #: benchmarks/micro_margins.py (pre-training seeds 0, 1, 2 x torch threads 1, 2; the random twin
-#: seeded alike): pre-trained minus random __SPREAD__, so half the smallest gap. A random network
-#: scored __RANDOM__ in every run, so two random networks differ by less than this and fail.
-MARGIN = __MARGIN__
+#: seeded alike): pre-trained minus random 7.5-34.0 points over the 18 runs (0.8-20.0 at
+#: the earlier learning rate, see conftest), so half the smallest gap. A random network
+#: scored 0.1-2.5 in every run, so two random networks differ by less than this and fail.
+MARGIN = 3.5
 
 
 def _train(micro, tmp_path, protocol: str, model, tag: str, cache=None):
@@ -87,7 +88,7 @@ def test_pretrained_features_beat_random_features(results, protocol):
     assert trained["mAP50_segm"] >= random["mAP50_segm"] + MARGIN, (protocol, trained["mAP50_segm"],
                                                                   random["mAP50_segm"])
     # No bbox assertion: a random network's RPN still proposes boxes the detection heads can score,
-    # and the measured bbox gap was not stable (__BBOX__ mAP50 bbox, pre-trained minus random).
+    # and the measured bbox gap was not stable (0.3-23.3 mAP50 bbox, pre-trained minus random).
     assert trained["meta"]["method"] == protocol and trained["meta"]["n_B"] == 3
     assert trained["meta"]["run"] == "micro" and trained["meta"]["trial"] == 0
 

@@ -2,66 +2,20 @@
 run does nothing, a changed setting or a deleted model re-runs exactly what depends on it, and a
 re-run of a training folder reproduces its metrics exactly (determinism on one machine).
 
-The DAG runs from a copy of the workflow (Snakefile, workflow/, data_manifests/) in a temporary
-folder, once per test session (about 2-3 minutes on 2 cores).
+The DAG runs once per test session (the `micro_run` fixture of conftest.py).
 """
 
 from __future__ import annotations
 
 import copy
 import csv
-import os
 import re
-import shutil
-import subprocess
-import sys
-import time
-from pathlib import Path
 
-import pytest
 import yaml
 
-from fastsegm.plan import BASE_VARIANT, Plan
+from fastsegm.plan import BASE_VARIANT
 
-REPO = Path(__file__).resolve().parents[2]
-MICRO = "workflow/config/micro.yaml"
-TIMEOUT_S = int(os.environ.get("FASTSEGM_MICRO_DAG_TIMEOUT", "900"))
-
-
-def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
-    command = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
-    done = subprocess.run(command, cwd=workdir, capture_output=True, text=True, timeout=TIMEOUT_S)
-    if check and done.returncode != 0:
-        pytest.fail(f"{' '.join(command)} exited with {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
-    return done
-
-
-def planned_jobs(workdir: Path, *args: str) -> dict[str, int]:
-    """The jobs a dry run would run: rule name -> count (from Snakemake's job stats table)."""
-    out = snakemake(workdir, "-n", *args).stdout
-    if "Nothing to be done" in out:
-        return {}
-    table = out[out.index("Job stats:"):]
-    jobs = {}
-    for line in table.splitlines()[3:]:
-        parts = line.split()
-        if not parts or parts[0] == "total":
-            break
-        jobs[parts[0]] = int(parts[1])
-    return jobs
-
-
-@pytest.fixture(scope="module")
-def micro_run(tmp_path_factory):
-    workdir = tmp_path_factory.mktemp("micro_dag")
-    for name in ("Snakefile", "workflow", "data_manifests"):
-        source = REPO / name
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, workdir / name)
-    began = time.perf_counter()
-    snakemake(workdir, "--configfile", MICRO)
-    seconds = time.perf_counter() - began
-    plan = Plan(yaml.safe_load((workdir / MICRO).read_text()))
-    return workdir, plan, seconds
+from .conftest import MICRO, planned_jobs, snakemake
 
 
 def test_every_rule_runs_and_the_report_is_built(micro_run):

@@ -13,9 +13,10 @@ What is compared (the rule the helpers below implement):
 - Under results/{run}/, every text file is compared, except files whose path says they hold
   clock readings (`timing` or `provenance` in the file or a folder name: phase timings, the
   run's date, host and git revision) or come from a model cut at a wall-clock budget (`budget` in
-  the name, e.g. the `budgets` variant). JSON files are compared as data, without the keys that hold clock readings or name the
-  machine: `provenance`, and keys with a word (split on `_`) in VOLATILE_WORDS (e.g. `train_s`,
-  `date`, `host`); a JSON whose `meta.budget_s` is set is skipped (a wall-clock budget result).
+  the name, e.g. the `budgets` variant). JSON files are compared as data, without the keys that
+  hold clock readings or name the machine: `provenance`, and keys with a word (split on `_`) in
+  VOLATILE_WORDS (e.g. `train_s`, `date`, `host`); a JSON whose `meta.budget_s` is set is skipped
+  (a wall-clock budget result).
   CSV files are compared cell by cell, without VOLATILE_WORDS columns and without rows whose
   `budget_s` is set. Other text files are compared byte for byte. Binary files (model weights,
   images) are compared by presence only: they may embed provenance.
@@ -41,10 +42,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-REPO = Path(__file__).resolve().parents[2]
-#: What a run needs from the repository: the DAG, its configs/profiles/schemas, the manifests.
-WORKFLOW_FILES = ("Snakefile", "workflow", "data_manifests")
-MICRO_CONFIG = "workflow/config/micro.yaml"
+from .conftest import MICRO as MICRO_CONFIG
+from .conftest import REPO, copy_workflow
+
 #: Same thread cap in both runs (the local profile's `cores`), so that both compute alike.
 MAX_THREADS = 2
 TIMEOUT_S = int(os.environ.get("FASTSEGM_SLURM_TEST_TIMEOUT", "1800"))
@@ -166,18 +166,6 @@ def metric_rows(path: Path) -> list[dict[str, str]]:
     return [{c: row[c] for c in columns} for row in rows if not budget or row["budget_s"] == ""]
 
 
-def copy_workflow(dest: Path) -> Path:
-    """A fresh working directory with what the DAG needs from the repository."""
-    dest.mkdir(parents=True)
-    for name in WORKFLOW_FILES:
-        source = REPO / name
-        if source.is_dir():
-            shutil.copytree(source, dest / name)
-        else:
-            shutil.copy2(source, dest / name)
-    return dest
-
-
 def cancel_leftover_jobs(workdir: Path) -> None:
     """Cancel the SLURM jobs this test submitted from `workdir` (left queued after a timeout)."""
     listed = subprocess.run(["squeue", "--noheader", "--format=%i %Z"], capture_output=True,
@@ -216,15 +204,15 @@ def run_snakemake(workdir: Path, profile: str) -> float:
 
 
 @pytest.mark.slurm
-def test_micro_dag_same_results_locally_and_on_slurm(tmp_path):
+def test_micro_dag_same_results_locally_and_on_slurm(tmp_path, request):
     reason = slurm_skip_reason()
     if reason:
         pytest.skip(reason)
     run = yaml.safe_load((REPO / MICRO_CONFIG).read_text())["run"]
-    local = copy_workflow(tmp_path / "local")
+    # The local reference is the session's micro DAG run (conftest.micro_run), already done when
+    # the DAG tests ran in this session.
+    local, _plan, local_s = request.getfixturevalue("micro_run")
     remote = copy_workflow(tmp_path / "slurm")
-
-    local_s = run_snakemake(local, "workflow/profiles/local")
     try:
         slurm_s = run_snakemake(remote, "workflow/profiles/slurm")
     finally:

@@ -11,6 +11,14 @@ try:
 except PlanError as exc:
     raise WorkflowError(str(exc)) from None
 
+# Jobs that only write a small file run in the Snakemake process itself, never as cluster jobs.
+localrules:
+    write_pretrain_settings,
+    write_method_settings,
+    write_report_methods,
+    write_provenance,
+
+
 RUN = PLAN.run
 R = PLAN.root
 FIG = PLAN.figures

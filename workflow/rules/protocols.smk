@@ -29,7 +29,7 @@ def tune_params(wildcards):
     entry = PLAN.methods[wildcards.method]
     tuning = SETTINGS["tuning"]
     n_B = tuning["n_B"] or PLAN.benchmark_n_B(wildcards.dataset, wildcards.method)
-    return (f"--protocol {entry['protocol']} --n-b {n_B} --seed {tuning['seed']}"
+    return (f"--protocol {entry['protocol']} --method {wildcards.method} --n-b {n_B} --seed {tuning['seed']}"
             f" --sigma {format_float_list(tuning['sigma'])} --lambda {format_float_list(tuning['lambda'])}")
 
 
@@ -39,6 +39,7 @@ rule tune_method:
     output:
         best=f"{R}/{{dataset}}/{{method}}/tuning/best.yaml",
         scores=f"{R}/{{dataset}}/{{method}}/tuning/tune.csv",
+        cache=temp(directory(f"{R}/{{dataset}}/{{method}}/tuning/cache")),
     params:
         options=tune_params,
         root=dataset_root,

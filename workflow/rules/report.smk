@@ -41,6 +41,7 @@ rule render_report:
         timings=PLAN.timings_csv,
         methods=PLAN.methods_yaml,
         provenance=PLAN.provenance,
+        tuning=PLAN.tuning_files(),
     output:
         report(f"{FIG}/report.md", caption="../report/report.rst", category="Report"),
         f"{FIG}/claims.csv",
@@ -62,4 +63,5 @@ rule render_report:
         runtime=10,
     shell:
         "fastsegm -q report --results-csv {input.results} --timings-csv {input.timings}"
-        " --methods {input.methods} --provenance {input.provenance} --out {params.out} > {log} 2>&1"
+        " --methods {input.methods} --provenance {input.provenance} --tuning {input.tuning}"
+        " --out {params.out} > {log} 2>&1"

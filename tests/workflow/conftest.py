@@ -1,0 +1,70 @@
+"""The micro DAG, run once per test session from a copy of the workflow in a temporary folder.
+
+`micro_run` runs `snakemake --cores 2 --configfile workflow/config/micro.yaml` there (about 2-3
+minutes on 2 cores) and gives (workdir, plan, seconds); the DAG tests and the SLURM profile test
+(its local reference) share it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from fastsegm.plan import Plan
+
+REPO = Path(__file__).resolve().parents[2]
+MICRO = "workflow/config/micro.yaml"
+#: What a run needs from the repository: the DAG, its configs / profiles / schemas, the manifests.
+WORKFLOW_FILES = ("Snakefile", "workflow", "data_manifests")
+TIMEOUT_S = int(os.environ.get("FASTSEGM_MICRO_DAG_TIMEOUT", "900"))
+
+
+def copy_workflow(dest: Path) -> Path:
+    """A fresh working directory with what the DAG needs from the repository."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in WORKFLOW_FILES:
+        source = REPO / name
+        (shutil.copytree if source.is_dir() else shutil.copy2)(source, dest / name)
+    return dest
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
+    done = subprocess.run(command, cwd=workdir, capture_output=True, text=True, timeout=TIMEOUT_S)
+    if check and done.returncode != 0:
+        pytest.fail(f"{' '.join(command)} exited with {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
+    return done
+
+
+def planned_jobs(workdir: Path, *args: str) -> dict[str, int]:
+    """The jobs a dry run would run: rule name -> count (from Snakemake's job stats table)."""
+    out = snakemake(workdir, "-n", *args).stdout
+    if "Nothing to be done" in out:
+        return {}
+    table = out[out.index("Job stats:"):]
+    jobs = {}
+    for line in table.splitlines()[3:]:
+        parts = line.split()
+        if not parts or parts[0] == "total":
+            break
+        jobs[parts[0]] = int(parts[1])
+    return jobs
+
+
+@pytest.fixture(scope="session")
+def micro_run(tmp_path_factory):
+    workdir = copy_workflow(tmp_path_factory.mktemp("micro_dag"))
+    began = time.perf_counter()
+    snakemake(workdir, "--configfile", MICRO)
+    seconds = time.perf_counter() - began
+    plan = Plan(yaml.safe_load((workdir / MICRO).read_text()))
+    return workdir, plan, seconds
+
+
