@@ -132,3 +132,25 @@ def test_plan_is_torch_free():
 
     code = "import sys, fastsegm.plan; sys.exit('torch' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_every_schema_key_is_described():
+    from fastsegm.plan import load_schema
+
+    schema = load_schema()
+    definitions = schema["$defs"]
+    undescribed = []
+
+    def walk(node, where):
+        for key, sub in node.get("properties", {}).items():
+            target = definitions[sub["$ref"].split("/")[-1]] if "$ref" in sub else sub
+            if not (sub.get("description") or target.get("description")):
+                undescribed.append(f"{where}.{key}")
+            walk(sub, f"{where}.{key}")
+        if isinstance(node.get("additionalProperties"), dict):
+            walk(node["additionalProperties"], f"{where}.*")
+
+    walk(schema, "config")
+    for name, definition in definitions.items():
+        walk(definition, f"$defs.{name}")
+    assert not undescribed

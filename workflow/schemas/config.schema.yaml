@@ -64,7 +64,7 @@ $defs:
             additionalProperties: false
             description: Feature normalisation (x - mu) * target_norm / m.
             properties:
-              target_norm: {type: number, exclusiveMinimum: 0}
+              target_norm: {type: number, exclusiveMinimum: 0, description: "Norm the features are scaled to (default 20)."}
               centred: {type: boolean, description: "m from centred vectors (false: the authors' raw norm)."}
           seed: {type: [integer, "null"], description: Base seed of the classifiers (null = the trial's).}
   baseline_section:
@@ -163,18 +163,18 @@ properties:
         description: PretrainConfig fields (fastsegm pretrain --config).
         default: {}
         properties:
-          iterations: {$ref: "#/$defs/positive_int", description: Optimizer steps.}
-          epochs: {type: [number, "null"], description: Epochs instead of iterations.}
-          batch_size: {$ref: "#/$defs/positive_int", description: Images per step.}
-          lr: {type: number, exclusiveMinimum: 0, description: AdamW learning rate.}
-          weight_decay: {type: number, minimum: 0}
-          warmup_iterations: {type: integer, minimum: 0}
-          warmup_start_factor: {type: number, exclusiveMinimum: 0, maximum: 1}
-          final_lr_factor: {type: number, minimum: 0, maximum: 1}
-          grad_clip_norm: {type: [number, "null"]}
-          hflip: {type: boolean}
-          checkpoint_every: {$ref: "#/$defs/positive_int"}
-          log_every: {$ref: "#/$defs/positive_int"}
+          iterations: {$ref: "#/$defs/positive_int", description: "Optimizer steps (default 700)."}
+          epochs: {type: [number, "null"], description: "Epochs instead of iterations (default null)."}
+          batch_size: {$ref: "#/$defs/positive_int", description: "Images per step (default 4)."}
+          lr: {type: number, exclusiveMinimum: 0, description: "AdamW learning rate after the warm-up (default 2e-3)."}
+          weight_decay: {type: number, minimum: 0, description: "AdamW decoupled weight decay (default 1e-4)."}
+          warmup_iterations: {type: integer, minimum: 0, description: "Linear warm-up steps (default 50)."}
+          warmup_start_factor: {type: number, exclusiveMinimum: 0, maximum: 1, description: "Warm-up starts at lr times this (default 0.1)."}
+          final_lr_factor: {type: number, minimum: 0, maximum: 1, description: "The cosine ends at lr times this (default 0.05)."}
+          grad_clip_norm: {type: [number, "null"], description: "Gradient-norm clipping, null = off (default 10)."}
+          hflip: {type: boolean, description: "Random horizontal flips of the FEATURE-TASK images (default true)."}
+          checkpoint_every: {$ref: "#/$defs/positive_int", description: "Steps between resumable checkpoints (default 100)."}
+          log_every: {$ref: "#/$defs/positive_int", description: "Steps between loss records (default 10)."}
           preset_options: {type: object, description: Options of the preset builder (widths, samplers).}
   methods:
     type: object
@@ -197,7 +197,7 @@ properties:
       properties:
         protocol: {type: string, description: "ours, ours_serial, oos (or a plugin protocol)."}
         head: {type: string, description: "Registered classifier head of every module (default falkon)."}
-        baseline: {type: string, enum: [full, output_layers, store_features]}
+        baseline: {type: string, enum: [full, output_layers, store_features], description: Which Mask R-CNN baseline the row runs.}
         label: {type: string, description: The method's name in tables and figures.}
         color: {type: string, description: Matplotlib colour of the method in figures.}
         settings: {type: object, description: Overrides of this method's settings (same keys as protocol_settings.defaults or baseline_settings).}
@@ -232,10 +232,10 @@ properties:
     default: {budgets: 1, random_init: 1}
     description: Fewer trials for the configurations no claim decides on (the budget curves, the control).
     properties:
-      base: {$ref: "#/$defs/positive_int"}
-      no_shuffle: {$ref: "#/$defs/positive_int"}
-      random_init: {$ref: "#/$defs/positive_int"}
-      budgets: {$ref: "#/$defs/positive_int"}
+      base: {$ref: "#/$defs/positive_int", description: "Trials of the methods' own configurations (default: trials)."}
+      no_shuffle: {$ref: "#/$defs/positive_int", description: "Trials of the no-shuffle ablation (default: trials)."}
+      random_init: {$ref: "#/$defs/positive_int", description: "Trials of the random-init control (default: trials)."}
+      budgets: {$ref: "#/$defs/positive_int", description: "Trials of the baselines' budget curves (default: trials)."}
   n_B:
     $ref: "#/$defs/n_B_list"
     default: [2, 5, 10]
@@ -259,6 +259,7 @@ properties:
       datasets:
         type: object
         default: {}
+        description: "Per dataset: `all` (every protocol) or a protocol's name -> settings that override defaults."
         additionalProperties:
           type: object
           additionalProperties: {$ref: "#/$defs/protocol_section"}
