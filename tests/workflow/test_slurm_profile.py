@@ -2,10 +2,11 @@
 
 Needs a running SLURM cluster whose jobs see this machine's /tmp (CI starts a one-node cluster with
 .ci/start_slurm.sh); skipped, with the reason, when `sinfo` is missing, fails, or shows no usable
-node. The DAG is run twice from copies of the workflow (Snakefile, workflow/, data_manifests/) in
-a temporary folder: once with `--profile workflow/profiles/local`, once with
-`--profile workflow/profiles/slurm`, each under `timeout -k` (the plugin can wait forever on a
-cluster it cannot query). The test knows no rule: whatever `rule all` builds is compared.
+node; not part of the default run (`python -m pytest -m slurm tests/workflow`). The local
+reference is the session's micro DAG run (`micro_run` of conftest.py, from a copy of the
+workflow); the SLURM run works in another copy with `--profile workflow/profiles/slurm`, under
+`timeout -k` (the plugin can wait forever on a cluster it cannot query). The test knows no rule:
+whatever `rule all` builds is compared.
 
 What is compared (the rule the helpers below implement):
 - results/{run}/ and paper_figures/{run}/ hold the same files in both runs, leaving out the
