@@ -5,6 +5,7 @@ Everything goes through the real CLI (`fastsegm.cli.main`), once per test sessio
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from pathlib import Path
 
@@ -89,14 +90,26 @@ def build_micro(base: Path, seed: int = 0) -> MicroData:
     return MicroData(root, splits, method_config, pretrain_config, pretrained, random_init)
 
 
-@pytest.fixture(scope="session")
-def micro(tmp_path_factory) -> MicroData:
+@contextlib.contextmanager
+def one_torch_thread():
+    """Run the block at one torch thread, then restore the count.
+
+    For session and module fixtures: they are set up before the autouse `_one_thread` below, so
+    without this they would run at torch's default, the machine's core count, and their numbers
+    would change from one machine to the next.
+    """
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        return build_micro(tmp_path_factory.mktemp("protocols_micro"))
+        yield
     finally:
         torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="session")
+def micro(tmp_path_factory) -> MicroData:
+    with one_torch_thread():
+        return build_micro(tmp_path_factory.mktemp("protocols_micro"))
 
 
 @pytest.fixture(autouse=True)

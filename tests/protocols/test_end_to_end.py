@@ -13,7 +13,7 @@ import pytest
 from fastsegm.models.model_file import load_model_file
 from fastsegm.timing import read_timing_csv
 
-from .conftest import run_cli
+from .conftest import one_torch_thread, run_cli
 
 PROTOCOLS = ("ours", "ours_serial", "oos")
 #: The split the protocols are scored on: the 6 test keyframes and the 40 validation frames of the
@@ -77,7 +77,8 @@ def run_end_to_end(micro, tmp_path, eval_splits: dict) -> dict:
 @pytest.fixture(scope="module")
 def results(micro, tmp_path_factory):
     tmp_path = tmp_path_factory.mktemp("end_to_end")
-    found = run_end_to_end(micro, tmp_path, {EVAL_SPLIT: micro.split("synth_ycbv", EVAL_SPLIT)})
+    with one_torch_thread():
+        found = run_end_to_end(micro, tmp_path, {EVAL_SPLIT: micro.split("synth_ycbv", EVAL_SPLIT)})
     return {key: {"out": value["out"], "metrics": value["metrics"][EVAL_SPLIT]} for key, value in found.items()}
 
 
