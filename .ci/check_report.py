@@ -55,7 +55,7 @@ def problems(plan: Plan) -> list[str]:
         for dataset in plan.targets:
             for method in plan.methods:
                 n_B = str(plan.benchmark_n_B(dataset, method)) if plan.kind(method) == "protocol" else ""
-                want = plan.trials_of(BASE_VARIANT)
+                want = plan.trials_of(BASE_VARIANT, method)
                 if trials[(dataset, method, "", n_B)] != want:
                     found.append(f"{dataset} {method}: {trials[(dataset, method, '', n_B)]} trials in "
                                  f"results.csv, expected {want}")

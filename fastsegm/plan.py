@@ -311,8 +311,10 @@ class Plan:
             found.append("budgets")
         return found
 
-    def trials_of(self, variant: str) -> int:
-        return int(self.config["variant_trials"].get(variant, self.config["trials"]))
+    def trials_of(self, variant: str, method: str | None = None) -> int:
+        """Trials of a variant: the method's own count (else `trials`), capped by variant_trials."""
+        own = int(self.methods[method].get("trials", self.config["trials"]) if method else self.config["trials"])
+        return min(own, int(self.config["variant_trials"].get(variant, own)))
 
     def seed(self, trial: int) -> int:
         return int(self.config["seed"]) + int(trial)
@@ -346,7 +348,7 @@ class Plan:
         """Every training folder of the run, in table order (dataset, method, variant, trial)."""
         return [self.training_run(dataset, method, variant, trial)
                 for dataset in self.targets for method in self.methods
-                for variant in self.variants_of(method) for trial in range(self.trials_of(variant))]
+                for variant in self.variants_of(method) for trial in range(self.trials_of(variant, method))]
 
     def training_groups(self) -> list[list[TrainingRun]]:
         """The training runs grouped by (dataset, method, variant): a group's trials differ only
@@ -395,6 +397,8 @@ class Plan:
         for name, entry in self.methods.items():
             row = {"name": name, "label": entry.get("label", name), "color": entry.get("color"),
                    "kind": self.kind(name)}
+            if "trials" in entry:
+                row["trials"] = int(entry["trials"])
             if row["kind"] == "protocol":
                 row.update(protocol=entry["protocol"], head=self.head(name),
                            benchmark_n_B={d: self.benchmark_n_B(d, name) for d in self.targets})
@@ -410,7 +414,14 @@ class Plan:
                 + [f"{self.figures}/figures/tradeoff_{d}.png" for d in self.targets])
 
     def all_targets(self) -> list[str]:
-        return self.report_files()
+        """What `rule all` asks for: the report and every model, prediction and metrics file.
+        Snakemake rebuilds a missing file only when something asks for it (an intermediate file
+        whose consumers are up to date is left missing), so naming them all here makes a deleted
+        model re-run its training and, through the newer file, everything that reads it."""
+        files = []
+        for run in self.training_runs:
+            files += [*run.model_files(), run.index_file, *run.prediction_files(), *run.metrics_files()]
+        return self.report_files() + files
 
 
 def format_float_list(values: Iterable[float]) -> str:

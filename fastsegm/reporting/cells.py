@@ -186,24 +186,26 @@ def _pick_benchmark(configs: dict[tuple, list[Run]], preferred: tuple[int, str] 
 def _expected(n_expected: int | None, variant_trials: Mapping[str, int], variant: str | None,
               budget_s: float | None) -> int | None:
     """The trials one configuration should have: the variant's (or the budget points') own count
-    when the run gives it fewer, else the run's."""
+    when the run gives it fewer (never more than the method's), else the method's."""
     if n_expected is None:
         return None
     if budget_s is not None and "budgets" in variant_trials:
-        return variant_trials["budgets"]
-    return variant_trials.get(variant or "base", n_expected)
+        return min(n_expected, variant_trials["budgets"])
+    return min(n_expected, variant_trials.get(variant or "base", n_expected))
 
 
 def build_results(runs: list[Run], n_expected: int | None, trials_source: str = "",
                   preferred_n_B: Mapping[str, Mapping[str, tuple[int, str]]] | None = None,
-                  baselines: Iterable[str] = (), variant_trials: Mapping[str, int] | None = None) -> ResultSet:
+                  baselines: Iterable[str] = (), variant_trials: Mapping[str, int] | None = None,
+                  method_trials: Mapping[str, int] | None = None) -> ResultSet:
     """Cells and curves of every dataset in `runs`.
 
     preferred_n_B[dataset][method] = (n_B, where it comes from): the n_B that makes the benchmark
     cell when a sweep was run (the methods file's benchmark_n_B, else the paper's). baselines: the
     Mask R-CNN methods; each without a one-epoch run gets an `@one_epoch` cell copied from its
     benchmark cell, with a note saying so. variant_trials: fewer expected trials per variant
-    ("random_init", "no_shuffle") or for the budget points ("budgets").
+    ("random_init", "no_shuffle") or for the budget points ("budgets"); method_trials: a method's
+    own trial count where it is not `n_expected`.
     """
     preferred_n_B = preferred_n_B or {}
     variant_trials = dict(variant_trials or {})
@@ -219,11 +221,12 @@ def build_results(runs: list[Run], n_expected: int | None, trials_source: str = 
         for name, configs in sorted(by_name.items()):
             method, _, variant = name.partition("@")
             key, note = _pick_benchmark(configs, prefs.get(method), variant or None)
+            own = (method_trials or {}).get(method, n_expected)
             cells[dataset][name] = summarise(name, dataset, configs[key],
-                                             _expected(n_expected, variant_trials, variant or None, key[3]),
+                                             _expected(own, variant_trials, variant or None, key[3]),
                                              _config_dict(key), note)
             curve = _curve(dataset, name, configs,
-                           lambda k, v=variant or None: _expected(n_expected, variant_trials, v, k[3]))
+                           lambda k, v=variant or None, n=own: _expected(n, variant_trials, v, k[3]))
             if curve:
                 curves[dataset][name] = curve
         for baseline in baselines:

@@ -31,7 +31,7 @@ PAPER_HEAD = "falkon"
 #: The paper's own method (a role): bold in the tables, the subject of the stream setting.
 MAIN_ROLE = "ours"
 KINDS = ("protocol", "baseline")
-_METHOD_KEYS = ("name", "label", "color", "kind", "protocol", "baseline", "head", "benchmark_n_B")
+_METHOD_KEYS = ("name", "label", "color", "kind", "protocol", "baseline", "head", "benchmark_n_B", "trials")
 _TOP_KEYS = ("methods", "variants", "trials", "variant_trials")
 #: How a variant changes a row's label, per kind of method ({label} is the method's label). The
 #: wording says what the workflow does for the variant, which differs between kinds.
@@ -53,6 +53,7 @@ class Method:
     target: str                      # the protocol or baseline it runs
     head: str | None
     benchmark_n_B: dict[str, int]
+    trials: int | None = None         # this method's own trial count, when not the file's
 
     @property
     def role(self) -> str | None:
@@ -151,7 +152,11 @@ def _method(entry: Any, where: str) -> Method:
     if not isinstance(n_B, Mapping) or not all(
             isinstance(k, str) and isinstance(v, int) and not isinstance(v, bool) and v >= 1 for k, v in n_B.items()):
         raise ValueError(f"{where} ({name}): benchmark_n_B = {n_B!r}: expected {{dataset: n_B >= 1}}")
-    return Method(name, entry.get("label") or name, entry.get("color"), kind, target, entry.get("head"), dict(n_B))
+    trials = entry.get("trials")
+    if trials is not None and (isinstance(trials, bool) or not isinstance(trials, int) or trials < 1):
+        raise ValueError(f"{where} ({name}): trials = {trials!r}: expected an integer >= 1")
+    return Method(name, entry.get("label") or name, entry.get("color"), kind, target, entry.get("head"), dict(n_B),
+                  trials)
 
 
 def load_methods(path: str | Path) -> MethodTable:

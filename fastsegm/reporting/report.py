@@ -99,7 +99,7 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
         n_expected, source = expected_trials(collected.provenance, runs, trials)
     datasets = sorted({r.meta["dataset"] for r in runs})
     measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published), methods.baselines,
-                             methods.variant_trials)
+                             methods.variant_trials, {m.name: m.trials for m in methods.methods if m.trials})
     paper = published_results(published)
 
     files: list[str] = []

@@ -46,7 +46,7 @@ def test_changing_one_methods_setting_reruns_that_method_and_the_report(micro_ru
     config = yaml.safe_load((workdir / MICRO).read_text())
     changed = copy.deepcopy(config)
     changed["methods"]["oos"]["settings"] = {"heads": {"detection": {"sigma": 30}}}
-    (workdir / "changed.yaml").write_text(yaml.safe_dump(changed))
+    (workdir / "changed.yaml").write_text(yaml.safe_dump(changed, sort_keys=False))  # keep the table order
     jobs = planned_jobs(workdir, "--configfile", "changed.yaml")
     trials = config["trials"]
     expected = {"write_method_settings": 1, "train_method_synth_ycbv_oos_base": trials,

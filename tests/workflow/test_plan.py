@@ -84,6 +84,7 @@ def test_tiny_grid(tiny):
     assert counts[("ours", BASE_VARIANT)] == 6 and counts[("ours", "random_init")] == 2
     assert counts[("full", "no_shuffle")] == 6 and counts[("full", "budgets")] == 2
     assert ("store_features", "no_shuffle") not in counts
+    assert counts[("store_features", BASE_VARIANT)] == 2  # its own `trials: 1`, on two datasets
     ours = tiny.training_run("synth_ycbv", "ours", BASE_VARIANT, 1)
     assert ours.models == ("model_nB2", "model_nB5", "model_nB10") and ours.seed == 1
     assert ours.folder == "results/tiny/synth_ycbv/ours/base/trial1"

@@ -28,7 +28,9 @@ methods:
   oos:            {protocol: oos, head: falkon, label: O-OS, color: "#9467bd"}
   full:           {baseline: full, label: Mask R-CNN (full), color: "#1f77b4"}
   output_layers:  {baseline: output_layers, label: Mask R-CNN (output layers), color: "#2ca02c"}
-  store_features: {baseline: store_features, label: Mask R-CNN (store features), color: "#17becf"}
+  # Store features trains what output layers trains, from stored maps (the same numbers, less
+  # time); no claim uses it, only the trade-off curves: one trial.
+  store_features: {baseline: store_features, label: Mask R-CNN (store features), color: "#17becf", trials: 1}
 
 # Ablations: the 1-epoch / stream-order shuffling ablation, and the random-init control.
 variants:
@@ -73,8 +75,10 @@ protocol_settings:
 tuning:
   enabled: true
   methods: [ours, ours_serial, oos]
+  # Three widths per module, one lambda: in the earlier 4 x 3 sigma x lambda grid of this scale
+  # lambda mattered far less than sigma, and each grid point costs a fit and a validation pass.
   sigma: [5, 10, 20]
-  lambda: [1.0e-3, 1.0e-5]
+  lambda: [1.0e-3]
   n_B: 5
 
 # The Mask R-CNN baselines at tiny scale (workflow/config/paper.yaml has the paper's; these

@@ -201,6 +201,7 @@ properties:
         label: {type: string, description: The method's name in tables and figures.}
         color: {type: string, description: Matplotlib colour of the method in figures.}
         settings: {type: object, description: Overrides of this method's settings (same keys as protocol_settings.defaults or baseline_settings).}
+        trials: {$ref: "#/$defs/positive_int", description: "This method's trials (default: trials), e.g. fewer for a row no claim uses."}
       oneOf:
         - required: [protocol]
           not: {required: [baseline]}
