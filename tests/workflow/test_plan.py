@@ -92,7 +92,7 @@ def test_tiny_grid(tiny):
     assert tiny.training_run("synth_ho3d", "ours", "no_shuffle", 0).models == ("model_nB10",)
     assert tiny.training_run("synth_ycbv", "full", BASE_VARIANT, 0).models == ("model", "one_epoch")
     assert tiny.training_run("synth_ycbv", "full", "budgets", 0).models == (
-        "budget_1s", "budget_2s", "budget_5s", "budget_10s")
+        "budget_2s", "budget_5s", "budget_10s")
     assert len(set(tiny.metrics_files())) == len(tiny.metrics_files())
     with pytest.raises(PlanError, match="no variant 'random_init'"):
         tiny.training_run("synth_ycbv", "full", "random_init", 0)

@@ -46,7 +46,7 @@ variant_trials: {budgets: 1, random_init: 1}
 n_B: [2, 5, 10]
 benchmark_n_B: 10
 # The baselines' time budgets (seconds of training clock) for the trade-off curves.
-budgets_s: [1, 2, 5, 10]
+budgets_s: [2, 5, 10]
 
 protocol_settings:
   defaults:

@@ -189,7 +189,7 @@ properties:
       oos: {protocol: oos, head: falkon, label: O-OS, color: "#9467bd"}
       full: {baseline: full, label: Mask R-CNN (full), color: "#1f77b4"}
       output_layers: {baseline: output_layers, label: Mask R-CNN (output layers), color: "#2ca02c"}
-      store_features: {baseline: store_features, label: Mask R-CNN (store features), color: "#17becf"}
+      store_features: {baseline: store_features, label: Mask R-CNN (store features), color: "#17becf", trials: 1}
     propertyNames: {pattern: "^[a-z][a-z0-9_]*$"}
     additionalProperties:
       type: object
@@ -248,7 +248,7 @@ properties:
   budgets_s:
     type: array
     items: {type: number, exclusiveMinimum: 0}
-    default: [1, 2, 5, 10]
+    default: [2, 5, 10]
     description: Training-clock budgets (s) at which each baseline is evaluated for the trade-off curves ([] = none).
   protocol_settings:
     type: object
@@ -280,7 +280,7 @@ properties:
         default: [ours, ours_serial, oos]
         description: The methods tuned (each on its own proposals).
       sigma: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, default: [5, 10, 20], description: sigma grid.}
-      lambda: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, default: [1.0e-3, 1.0e-5], description: lambda grid.}
+      lambda: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, default: [1.0e-3], description: lambda grid.}
       n_B: {type: [integer, "null"], minimum: 1, default: null, description: "n_B to tune at (null - the benchmark n_B)."}
       seed: {type: integer, default: 0, description: Seed of the tuning run's extraction.}
 required: [run]
