@@ -166,9 +166,10 @@ class Plan:
             return
         for name in self.datasets:
             if not self.dataset_settings(name).get("root"):
+                shortcut = (f" (or `--config {name}_root=DIR` on the command line)"
+                            if f"{name}_root" in self.config else "")
                 raise PlanError(f"config key datasets.{name}.root is not set: the folder of dataset "
-                                f"{name!r} (or the shortcut `{name}_root=DIR` on the command line); "
-                                f"its layout is in {DATA_SECTION}")
+                                f"{name!r}{shortcut}; its layout is in {DATA_SECTION}")
         if self.config["pretrain"]["require_weights"] and not self.feature_weights:
             raise PlanError(f"config key coco_weights is not set: the {self.config['pretrain']['preset']} "
                             f"weights file of the FEATURE-TASK (`--config coco_weights=FILE`); see {DATA_SECTION}")

@@ -51,6 +51,9 @@ def test_defaults_fill_missing_keys():
     ({"baseline_settings": {"lr": "1e-3"}}, "baseline_settings.lr"),
     ({"baseline_settings": {"hflip": False}}, "baseline_settings"),
     ({"pretrain": {"settings": {"hflip": "no"}}}, "pretrain.settings.hflip"),
+    ({"methods": {"ours": {"protocol": "ours", "settings": {"heads": {"rpn": {"sigm": 5}}}}}},
+     "methods.ours.settings.heads.rpn"),
+    ({"methods": {"full": {"baseline": "full", "settings": {"lr": -1}}}}, "methods.full.settings.lr"),
 ])
 def test_a_bad_value_names_its_key(change, key):
     config = {**_config("default"), **change}
@@ -69,7 +72,7 @@ def test_variants_and_tuning_name_existing_methods():
 
 def test_paper_config_without_a_root_names_the_key_and_the_readme_section():
     paper = _config("paper")
-    with pytest.raises(PlanError, match=r"datasets.ycbv.root is not set.*ycbv_root=DIR.*README.md"):
+    with pytest.raises(PlanError, match=r"datasets.ycbv.root is not set.*--config ycbv_root=DIR.*README.md"):
         Plan(paper)
     with pytest.raises(PlanError, match=r"coco_weights is not set.*README.md"):
         Plan({**paper, "ycbv_root": "/d/ycbv", "ho3d_root": "/d/ho3d"})

@@ -207,6 +207,10 @@ properties:
           not: {required: [baseline]}
         - required: [baseline]
           not: {anyOf: [{required: [protocol]}, {required: [head]}]}
+      # A method's own settings are checked with the keys of its kind.
+      if: {required: [protocol]}
+      then: {properties: {settings: {$ref: "#/$defs/protocol_section"}}}
+      else: {properties: {settings: {$ref: "#/$defs/baseline_section"}}}
   variants:
     type: object
     additionalProperties: false
