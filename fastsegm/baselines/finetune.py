@@ -21,7 +21,8 @@ import torch
 
 from fastsegm.baselines import outputs
 from fastsegm.baselines.freezing import check_baseline, configure_trainable, set_training_modes
-from fastsegm.baselines.run_state import CHECKPOINT_NAME, RunState, load_checkpoint, save_checkpoint
+from fastsegm.baselines.run_state import (CHECKPOINT_NAME, RunState, checkpoint_state, load_checkpoint,
+                                          save_checkpoint)
 from fastsegm.baselines.schedule import (FinetuneConfig, epoch_order, iterations_per_epoch,
                                          learning_rate, make_optimizer)
 from fastsegm.baselines.stored_maps import StoredMaps
@@ -72,6 +73,21 @@ def _update(model, optimizer: torch.optim.Optimizer, loss_dict: Mapping[str, tor
         torch.nn.utils.clip_grad_norm_([p for p in model.parameters() if p.requires_grad], config.grad_clip_norm)
     optimizer.step()
     return loss
+
+
+def _lost_snapshots(ckpt: Path, out_dir: Path, budgets: Sequence[float]) -> list[str]:
+    """The snapshot files the checkpointed run wrote before its checkpoint that are gone (a
+    workflow removes a failed job's outputs before it runs the job again). A resumed run would
+    never write them again, so the run then starts over; logs why."""
+    state = checkpoint_state(ckpt)
+    written = ([outputs.one_epoch_model_path(out_dir)] if state.one_epoch is not None else [])
+    written += [outputs.budget_model_path(out_dir, b) for b in budgets
+                if outputs.budget_label(b) in state.budgets_done]
+    lost = [path.name for path in written if not path.is_file()]
+    if lost:
+        log.warning("%s: %s, written before the checkpoint, no longer exist; starting the run over",
+                    ckpt, ", ".join(lost))
+    return lost
 
 
 def _check_budgets(budgets: Sequence[float] | None) -> list[float]:
@@ -136,7 +152,7 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
                 "validated": validator is not None}
     ckpt = out_dir / CHECKPOINT_NAME
     state, best = RunState(), None
-    if resume and ckpt.exists():
+    if resume and ckpt.exists() and not _lost_snapshots(ckpt, out_dir, budgets):
         state, best = load_checkpoint(ckpt, model, optimizer, identity)
 
     store = None

@@ -80,6 +80,15 @@ def save_checkpoint(path: Path, model: nn.Module, optimizer: torch.optim.Optimiz
         "config": identity.get("config"), "seed": identity.get("seed")})
 
 
+def checkpoint_state(path: Path) -> RunState:
+    """The progress recorded in a checkpoint, without restoring anything. Raises ValueError naming
+    the file when it is not a fine-tuning checkpoint."""
+    saved = load_model_file(path, expected_kind="finetuned")
+    if not saved.metadata.get("checkpoint"):
+        raise ValueError(f"{path}: not a fine-tuning checkpoint")
+    return RunState.from_dict(saved.metadata["state"])
+
+
 def load_checkpoint(path: Path, model: nn.Module, optimizer: torch.optim.Optimizer,
                     identity: Mapping[str, Any]) -> tuple[RunState, dict[str, torch.Tensor] | None]:
     """Restore a checkpoint into `model` and `optimizer`; return (state, best weights or None).

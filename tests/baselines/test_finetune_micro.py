@@ -260,3 +260,20 @@ def test_resume_continues_from_the_checkpoint(runs, micro_data, pretrained, tmp_
     assert all(torch.equal(ours[name], theirs[name]) for name in theirs)
     last = [s["loss"] for s in uninterrupted.step_losses[12:]]
     assert [s["loss"] for s in resumed.step_losses] == pytest.approx(last, rel=1e-6)
+
+
+def test_a_lost_snapshot_makes_the_run_start_over(micro_data, pretrained, tmp_path):
+    # A workflow removes a failed job's outputs before running it again: the one-epoch snapshot
+    # written before the checkpoint is gone, and a resumed run would never write it again.
+    from fastsegm.baselines import finetune
+
+    kwargs = dict(validator=_validator(micro_data), config=_config(), progress=False, one_epoch_snapshot=True)
+    with pytest.raises(RuntimeError, match="interrupted"):
+        finetune("output_layers", pretrained, _Interrupting(train_split(micro_data), 14), tmp_path,
+                 TARGET_CLASSES, seed=0, **kwargs)
+    assert (tmp_path / "one_epoch.pt").exists() and (tmp_path / "checkpoint.pt").exists()
+    (tmp_path / "one_epoch.pt").unlink()
+    again = finetune("output_layers", pretrained, train_split(micro_data), tmp_path, TARGET_CLASSES,
+                     seed=0, **kwargs)
+    assert again.state.resumed_from == [] and (tmp_path / "one_epoch.pt").exists()
+    assert (tmp_path / "models.json").exists()
