@@ -29,6 +29,11 @@ MODEL_KINDS = ("kernel_heads", "finetuned")
 ENTRY_KEYS = ("name", "file", "model_kind", "meta")
 
 
+
+def budget_label(budget: float) -> str:
+    """File-name form of a time budget in seconds (model `budget_{label}s`): 5 -> "5", 2.5 -> "2.5"."""
+    return f"{float(budget):g}"
+
 def index_path(out_dir: str | os.PathLike) -> Path:
     """DIR/models.json."""
     return Path(out_dir) / INDEX_NAME

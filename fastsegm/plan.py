@@ -18,33 +18,21 @@ Results layout (docs/workflow.md)::
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import math
 from functools import cached_property
-from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from fastsegm.model_index import budget_label
 # The method config's merge rule (torch-free): nested mappings merge key by key, the rest replaces.
 from fastsegm.protocols.method_config import merge
+from fastsegm.workflow_config import PlanError, check_config, load_schema  # noqa: F401  (the plan's API)
 
-SCHEMA_PATH = Path(__file__).resolve().parent.parent / "workflow" / "schemas" / "config.schema.yaml"
 #: The variant of a method's own configuration (the folder name; meta.variant is null for it).
 BASE_VARIANT = "base"
-#: The baselines of the paper (fastsegm finetune --baseline).
-BASELINES = ("full", "output_layers", "store_features")
 #: Where the README explains each dataset's layout (quoted when a root is missing).
 DATA_SECTION = "README.md, section 'Real data (paper scale)'"
-
-
-class PlanError(ValueError):
-    """A workflow config that cannot be run: the message names the key and what was expected."""
-
-
-def budget_label(budget: float) -> str:
-    """The file label of a time budget in seconds: 5 -> '5', 2.5 -> '2.5' (as `fastsegm finetune`)."""
-    return f"{float(budget):g}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,54 +73,6 @@ class TrainingRun:
     @property
     def timing_file(self) -> str:
         return f"{self.folder}/models/timing.csv"
-
-
-def load_schema(path: str | Path = SCHEMA_PATH) -> dict[str, Any]:
-    """The workflow config's JSON schema (YAML on disk)."""
-    import yaml
-
-    with open(path, encoding="utf-8") as handle:
-        return yaml.safe_load(handle)
-
-
-def _key_path(error: Any) -> str:
-    return ".".join(str(part) for part in error.absolute_path) or "(top level)"
-
-
-def _fill_defaults(value: Any, schema: Mapping[str, Any]) -> Any:
-    """A copy of `value` with the schema's defaults filled in, object by object."""
-    if isinstance(value, dict) and schema.get("type") == "object":
-        out = dict(value)
-        properties = schema.get("properties", {})
-        for key, sub in properties.items():
-            if key not in out and "default" in sub:
-                out[key] = copy.deepcopy(sub["default"])
-            if key in out:
-                out[key] = _fill_defaults(out[key], sub)
-        extra = schema.get("additionalProperties")
-        if isinstance(extra, Mapping):
-            for key in out:
-                if key not in properties:
-                    out[key] = _fill_defaults(out[key], extra)
-        return out
-    return value
-
-
-def check_config(config: Mapping[str, Any], schema: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The config with defaults filled in. Raises PlanError naming the first bad key (types,
-    allowed values, unknown keys), after the schema's defaults are applied."""
-    import jsonschema
-
-    schema = load_schema() if schema is None else schema
-    filled = _fill_defaults(json.loads(json.dumps(dict(config))), schema)
-    validator = jsonschema.Draft202012Validator(schema)
-    errors = sorted(validator.iter_errors(filled), key=lambda e: (list(e.absolute_path), e.message))
-    if errors:
-        first = errors[0]
-        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-        raise PlanError(f"config key {_key_path(first)}: {first.message}{more}; every key is described "
-                        f"in workflow/schemas/config.schema.yaml")
-    return filled
 
 
 class Plan:

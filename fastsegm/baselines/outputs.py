@@ -24,6 +24,7 @@ from fastsegm.atomic import atomic_open, write_json
 from fastsegm.model_index import index_path, model_entry, write_models_index
 from fastsegm.models.model_file import MODEL_PREFIX, save_model_file
 from fastsegm.provenance import RunMeta
+from fastsegm.model_index import budget_label
 from fastsegm.timing import timing_row
 
 EPOCH_COLUMNS = ("epoch", "iteration", "train_seconds", "loss",
@@ -37,11 +38,6 @@ ONE_EPOCH_VARIANT = "one_epoch"
 def one_epoch_model_path(out_dir: str | os.PathLike) -> Path:
     """OUT/one_epoch.pt."""
     return Path(out_dir) / "one_epoch.pt"
-
-
-def budget_label(budget: float) -> str:
-    """File-name form of a budget in seconds: 5 -> "5", 2.5 -> "2.5"."""
-    return f"{float(budget):g}"
 
 
 def budget_model_path(out_dir: str | os.PathLike, budget: float) -> Path:
