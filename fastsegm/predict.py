@@ -1,4 +1,4 @@
-"""`predict_split`: any trained model file + a split -> COCO results JSON (DESIGN.md step 6).
+"""`predict_split`: any trained model file + a split -> COCO results JSON (docs/workflow.md, contracts).
 
 One entry point for both kinds of trained model, keyed on the model file's `kind`:
 - "finetuned" (the Mask R-CNN baselines): the preset is rebuilt from the file's `preset` record

@@ -22,7 +22,7 @@ TRACKED_LIBRARIES = ("torch", "torchvision", "numpy", "scipy", "pycocotools", "s
 
 @dataclasses.dataclass(frozen=True)
 class RunMeta:
-    """Identity of one measured configuration (DESIGN.md `meta`); None where not applicable.
+    """Identity of one measured configuration (docs/workflow.md `meta`); None where not applicable.
 
     run: scale name (micro / tiny / paper); dataset: manifest name; method: the method's name in
     the workflow's methods table (by default the protocol or baseline name, e.g. "ours",

@@ -2,7 +2,7 @@
 
 A `PhaseTimer` measures named phases (extraction, rpn, detection, segmentation, finetune, ...)
 with `time.perf_counter`, synchronising CUDA before each clock read so GPU work is counted where
-it happens. Rows follow the timing CSV contract of DESIGN.md:
+it happens. Rows follow the timing CSV contract of docs/workflow.md:
 run, dataset, method, head, variant, trial, seed, n_B, budget_s, shuffle, phase, seconds, n_images,
 device. Files written before the `head` column existed are still read (their head is empty).
 Evaluation is never timed: keep it outside every `phase` block.

@@ -1,6 +1,6 @@
 """COCO writers: a split's ground truth as COCO instances JSON, predictions as COCO results.
 
-Ids (DESIGN.md contracts): image_id = the 1-based line number in the split file, file_name = that
+Ids (docs/workflow.md, contracts): image_id = the 1-based line number in the split file, file_name = that
 line, category_id = the manifest's class id. Boxes are written `[x, y, w, h]` from the continuous
 `[x1, y1, x2, y2]` box; masks as RLE (pycocotools) with `counts` decoded to str so it is JSON.
 """
