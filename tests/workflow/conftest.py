@@ -35,9 +35,17 @@ def copy_workflow(dest: Path) -> Path:
     return dest
 
 
+def checkout_env() -> dict[str, str]:
+    """The environment for a run in a copied working directory: `fastsegm` (the rules' shell
+    commands and common.smk's import) comes from this checkout, whatever else is installed."""
+    path = os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))
+    return {**os.environ, "PYTHONPATH": path}
+
+
 def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
     command = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
-    done = subprocess.run(command, cwd=workdir, capture_output=True, text=True, timeout=TIMEOUT_S)
+    done = subprocess.run(command, cwd=workdir, capture_output=True, text=True, timeout=TIMEOUT_S,
+                          env=checkout_env())
     if check and done.returncode != 0:
         pytest.fail(f"{' '.join(command)} exited with {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
     return done

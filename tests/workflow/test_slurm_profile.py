@@ -44,7 +44,7 @@ import pytest
 import yaml
 
 from .conftest import MICRO as MICRO_CONFIG
-from .conftest import REPO, copy_workflow
+from .conftest import REPO, checkout_env, copy_workflow
 
 #: Same thread cap in both runs (the local profile's `cores`), so that both compute alike.
 MAX_THREADS = 2
@@ -186,7 +186,7 @@ def run_snakemake(workdir: Path, profile: str) -> float:
                "--profile", profile, "--configfile", MICRO_CONFIG, "--max-threads", str(MAX_THREADS)]
     start = time.monotonic()
     done = subprocess.run(command, cwd=workdir, capture_output=True, text=True,
-                          timeout=TIMEOUT_S + 60)
+                          timeout=TIMEOUT_S + 60, env=checkout_env())
     seconds = time.monotonic() - start
     (workdir / "snakemake_output.txt").write_text(done.stdout + done.stderr)
     if done.returncode != 0:
