@@ -21,7 +21,7 @@ from tqdm import tqdm
 from fastsegm.features.batch_sampling import SamplingSettings, sample_batch
 from fastsegm.features.cache import (MANIFEST_NAME, CacheManifest, concat_records, json_normal,
                                      remove_cache_files, write_shard)
-from fastsegm.features.network_pass import NetworkPass, frozen, proposal_settings
+from fastsegm.features.network_pass import NetworkPass, frozen, proposal_settings, rpn_test_selection
 from fastsegm.models.taps import FeatureTaps
 from fastsegm.provenance import collect, device_description
 
@@ -62,7 +62,8 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
                      classes: Sequence[int] | None = None, rpn_pos_iou: float = 0.7,
                      rpn_neg_iou: float = 0.3, rpn_reg_iou: float | None = None,
                      det_pos_iou: float = 0.6, det_neg_iou: float = 0.3,
-                     pre_nms_top_n: int = 1000, post_nms_top_n: int = 300, nms_thresh: float = 0.7,
+                     pre_nms_top_n: int | None = None, post_nms_top_n: int | None = None,
+                     nms_thresh: float | None = None,
                      phase: str = "extraction", extra_config: dict[str, Any] | None = None,
                      ) -> CacheManifest:
     """Extract and sample F_r, F_d, F_s of every training image into the cache at `out_dir`.
@@ -77,7 +78,7 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     same config (False: start over). classes: the target task's class ids (default: the labels
     seen). *_iou: SPEC.md s2 thresholds (rpn_reg_iou None = regression samples are the
     positives). pre/post_nms_top_n, nms_thresh: the RPN's test-mode proposal selection for the
-    pass. phase: timing phase name recorded in the manifest ("extraction", "extraction_serial").
+    pass (None: the model's own, `rpn_test_selection`: the selection the model predicts with). phase: timing phase name recorded in the manifest ("extraction", "extraction_serial").
     extra_config: identifying entries (dataset, split checksum, model file) stored in the config,
     so a cache made from other inputs is caught as a mismatch.
     Returns the complete `CacheManifest`. Raises ValueError for bad arguments, a bad sample
@@ -93,6 +94,10 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     num_images = len(dataset)
     if num_images == 0:
         raise ValueError("the training set is empty: nothing to extract")
+    selection = rpn_test_selection(model.rpn)
+    pre_nms_top_n = selection["pre_nms_top_n"] if pre_nms_top_n is None else pre_nms_top_n
+    post_nms_top_n = selection["post_nms_top_n"] if post_nms_top_n is None else post_nms_top_n
+    nms_thresh = selection["nms_thresh"] if nms_thresh is None else nms_thresh
     quota = negative_quota(n_B_max, BS, num_images)
     settings = SamplingSettings(quota=quota, seed=int(seed), r=float(r), rpn_pos_iou=rpn_pos_iou,
                                 rpn_neg_iou=rpn_neg_iou, rpn_reg_iou=rpn_reg_iou,

@@ -22,12 +22,11 @@ import torch
 from torch import nn
 from torchvision.models.detection.image_list import ImageList
 
-from fastsegm.features.network_pass import NetworkPass
+from fastsegm.features.network_pass import NetworkPass, rpn_test_selection
 from fastsegm.heads.modules import OnlineModules
 from fastsegm.heads.online_detection import (DETECTION_NMS_THRESH, DETECTIONS_PER_IMAGE,
                                              detection_outputs, postprocess_online_detections)
-from fastsegm.heads.online_rpn import (TEST_NMS_THRESH, TEST_POST_NMS_TOP_N, TEST_PRE_NMS_TOP_N,
-                                       online_rpn_head, proposal_network)
+from fastsegm.heads.online_rpn import online_rpn_head, proposal_network
 from fastsegm.heads.online_segmentation import MASK_THRESHOLD, mask_probabilities
 from fastsegm.models.taps import FeatureTaps
 
@@ -62,15 +61,15 @@ class OnlinePredictor:
     taps: its FeatureTaps. modules: the fitted OnlineModules (detection is required; copied to
         the model's device).
     use_online_rpn: True (Ours, Serial): proposals from the On-line RPN; False (O-OS): from the
-        model's own RPN head. Either way with the test-mode selection (pre-NMS 1000, NMS 0.7,
-        post-NMS 300 unless given).
+        model's own RPN head. Either way with the model's test-mode proposal selection
+        (`rpn_test_selection`; pre_nms_top_n / post_nms_top_n / rpn_nms_thresh override it).
     Raises ValueError when the modules lack what is asked (no detection; no rpn with
     use_online_rpn) or do not fit the model's anchors.
     """
 
     def __init__(self, model: nn.Module, taps: FeatureTaps, modules: OnlineModules, use_online_rpn: bool = True,
-                 pre_nms_top_n: int = TEST_PRE_NMS_TOP_N, post_nms_top_n: int = TEST_POST_NMS_TOP_N,
-                 rpn_nms_thresh: float = TEST_NMS_THRESH, nms_thresh: float = DETECTION_NMS_THRESH,
+                 pre_nms_top_n: int | None = None, post_nms_top_n: int | None = None,
+                 rpn_nms_thresh: float | None = None, nms_thresh: float = DETECTION_NMS_THRESH,
                  detections_per_image: int = DETECTIONS_PER_IMAGE) -> None:
         if modules.detection is None:
             raise ValueError("the on-line modules have no detection module: nothing to predict with")
@@ -83,10 +82,12 @@ class OnlinePredictor:
         self.detections_per_image = detections_per_image
         head = online_rpn_head(model, taps, self.modules.rpn) if use_online_rpn else model.rpn.head
         self.rpn = proposal_network(model, head, pre_nms_top_n, post_nms_top_n, rpn_nms_thresh).eval()
+        selection = rpn_test_selection(self.rpn)
         # The pre-trained RPN's proposals are the same for every model on this network (given the
         # same selection); the On-line RPN's are this model's own.
         self.proposal_key: Hashable | None = None if use_online_rpn else (
-            "pretrained", id(model), int(pre_nms_top_n), int(post_nms_top_n), float(rpn_nms_thresh))
+            "pretrained", id(model), selection["pre_nms_top_n"], selection["post_nms_top_n"],
+            selection["nms_thresh"])
         self.class_ids = sorted(modules.detection.classifiers)
 
     def trunk(self, images: Sequence[torch.Tensor]) -> Trunk:

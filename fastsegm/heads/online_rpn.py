@@ -16,10 +16,12 @@ import torch
 from torch import nn
 from torchvision.models.detection.rpn import RegionProposalNetwork
 
+from fastsegm.features.network_pass import rpn_test_selection
 from fastsegm.heads.modules import OnlineModule
 from fastsegm.models.taps import FeatureTaps, get_submodule
 
-#: Test-mode proposal selection of SPEC.md s2 / s5 (authors' config).
+#: Test-mode proposal selection of SPEC.md s2 / s5 (authors' config): the presets' default. The
+#: selection itself belongs to the network: `rpn_test_selection` reads it from the RPN.
 TEST_PRE_NMS_TOP_N = 1000
 TEST_POST_NMS_TOP_N = 300
 TEST_NMS_THRESH = 0.7
@@ -64,17 +66,20 @@ class OnlineRPNHead(nn.Module):
         return logits, deltas
 
 
-def proposal_network(model: nn.Module, head: nn.Module, pre_nms_top_n: int = TEST_PRE_NMS_TOP_N,
-                     post_nms_top_n: int = TEST_POST_NMS_TOP_N,
-                     nms_thresh: float = TEST_NMS_THRESH) -> RegionProposalNetwork:
+def proposal_network(model: nn.Module, head: nn.Module, pre_nms_top_n: int | None = None,
+                     post_nms_top_n: int | None = None,
+                     nms_thresh: float | None = None) -> RegionProposalNetwork:
     """A new torchvision RPN sharing `model.rpn`'s anchor generator, with `head` and the test-mode
-    selection given (training-mode values and matcher settings copied from `model.rpn`).
+    selection given (None: `model.rpn`'s own, `rpn_test_selection`; training-mode values and matcher
+    settings copied from `model.rpn`).
 
     The model itself is not modified.
     """
     rpn = model.rpn
-    if not isinstance(rpn, RegionProposalNetwork):
-        raise ValueError(f"model.rpn is a {type(rpn).__name__}, expected torchvision's RegionProposalNetwork")
+    own = rpn_test_selection(rpn)
+    pre_nms_top_n = own["pre_nms_top_n"] if pre_nms_top_n is None else pre_nms_top_n
+    post_nms_top_n = own["post_nms_top_n"] if post_nms_top_n is None else post_nms_top_n
+    nms_thresh = own["nms_thresh"] if nms_thresh is None else nms_thresh
     new = RegionProposalNetwork(
         rpn.anchor_generator, head,
         fg_iou_thresh=float(rpn.proposal_matcher.high_threshold),
@@ -129,8 +134,8 @@ def install_online_rpn(model: nn.Module, taps: FeatureTaps, online_rpn: OnlineMo
     """Put the On-line RPN in place of `model.rpn` (in place) and return the model.
 
     The new `model.rpn` is torchvision's RegionProposalNetwork with the model's anchors, an
-    `OnlineRPNHead` and the test-mode selection (pre-NMS 1000, NMS 0.7, post-NMS 300, or the
-    `pre_nms_top_n` / `post_nms_top_n` / `nms_thresh` given). Installing twice replaces the
+    `OnlineRPNHead` and the test-mode selection of the model's RPN (or the `pre_nms_top_n` /
+    `post_nms_top_n` / `nms_thresh` given). Installing twice replaces the
     first On-line RPN. Raises ValueError when the module does not match the model's anchors.
     """
     model.rpn = proposal_network(model, online_rpn_head(model, taps, online_rpn), **selection)

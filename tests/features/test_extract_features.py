@@ -8,7 +8,7 @@ from fastsegm.data.sample import Sample
 from fastsegm.features.cache import load_cache
 from fastsegm.features.extract import extract_features, negative_quota
 from fastsegm.features.mask_pixels import mask_targets
-from fastsegm.features.network_pass import NetworkPass, frozen, proposal_settings
+from fastsegm.features.network_pass import NetworkPass, frozen
 
 from feature_fixtures import ListDataset, build_small_maskrcnn, synthetic_dataset
 
@@ -72,9 +72,8 @@ def test_stored_features_are_the_network_features(small_model, dataset, cache32)
             heads = model.roi_heads
             direct = heads.box_head(heads.box_roi_pool(features, [stored], image_list.image_sizes))
             assert torch.allclose(t["detection.features"][mine], direct, atol=1e-5)
-            # RoIs are the test-mode proposals plus the GT boxes mapped into the resized frame.
-            with proposal_settings(model.rpn, 1000, 300, 0.7):
-                proposals = model.rpn(image_list, features)[0][0]
+            # RoIs are the network's test-mode proposals plus the GT boxes mapped into the resized frame.
+            proposals = model.rpn(image_list, features)[0][0]
             (height, width), sample = image_list.image_sizes[0], dataset[index]
             scale = torch.tensor([width / sample.width, height / sample.height] * 2)
             candidates = torch.cat([proposals, torch.as_tensor(sample.boxes) * scale])

@@ -7,6 +7,7 @@ import dataclasses
 import pytest
 import torch
 
+from fastsegm.features.network_pass import rpn_test_selection
 from fastsegm.heads import NO_MODEL_SCORE, OnlineRPNHead, install_online_rpn
 from tiny_heads_setup import C_R, build_tiny_maskrcnn, sample_images
 
@@ -49,15 +50,19 @@ def test_outputs_match_the_replaced_head_and_the_classifiers(fitted_modules):
 @torch.no_grad()
 def test_torchvision_proposal_selection_runs_with_test_settings(fitted_modules):
     model, taps = build_tiny_maskrcnn()
+    own = rpn_test_selection(model.rpn)
     install_online_rpn(model, taps, fitted_modules.rpn)
     model.eval()
-    assert model.rpn.pre_nms_top_n() == 1000 and model.rpn.post_nms_top_n() == 300
+    # The On-line RPN keeps the network's own test-mode selection (the preset's).
+    assert rpn_test_selection(model.rpn) == own
+    assert model.rpn.pre_nms_top_n() == 1000 and model.rpn.post_nms_top_n() == own["post_nms_top_n"]
     assert model.rpn.nms_thresh == 0.7
     image_list, features = _backbone_features(model, sample_images())
     boxes, losses = model.rpn(image_list, {"0": features[0]})
     assert losses == {} and len(boxes) == 2
     for proposals, (height, width) in zip(boxes, image_list.image_sizes):
-        assert proposals.ndim == 2 and proposals.shape[1] == 4 and 0 < proposals.shape[0] <= 300
+        assert proposals.ndim == 2 and proposals.shape[1] == 4 and 0 < proposals.shape[0]
+        assert proposals.shape[0] <= own["post_nms_top_n"]
         assert torch.all(proposals[:, 0] >= 0) and torch.all(proposals[:, 2] <= width)
         assert torch.all(proposals[:, 1] >= 0) and torch.all(proposals[:, 3] <= height)
 
@@ -74,6 +79,17 @@ def test_torchvision_proposal_selection_runs_with_test_settings(fitted_modules):
     for expected, got, scores in zip(boxes, final_boxes, final_scores):
         torch.testing.assert_close(got, expected)
         assert torch.all((scores > 0) & (scores < 1))  # ranked through the sigmoid
+
+
+def test_proposal_selection_given_overrides_the_networks(fitted_modules):
+    model, taps = build_tiny_maskrcnn()
+    install_online_rpn(model, taps, fitted_modules.rpn, pre_nms_top_n=500, post_nms_top_n=300, nms_thresh=0.6)
+    assert rpn_test_selection(model.rpn) == {"pre_nms_top_n": 500, "post_nms_top_n": 300, "nms_thresh": 0.6}
+
+
+def test_proposal_selection_of_something_else_than_an_rpn_is_refused():
+    with pytest.raises(ValueError, match="RegionProposalNetwork"):
+        rpn_test_selection(torch.nn.Identity())
 
 
 @torch.no_grad()

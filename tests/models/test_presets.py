@@ -10,6 +10,7 @@ from torchvision.models.detection import MaskRCNN
 
 from fastsegm.models import PRESETS, build_preset, get_submodule, register_preset
 from fastsegm.models.presets import preset_record
+from fastsegm.models.tiny_c4 import TINY_TEST_PROPOSALS
 
 from model_fixtures import MICRO_OPTIONS
 
@@ -50,8 +51,8 @@ def test_tiny_c4_runs_in_train_and_eval_mode_and_taps_have_documented_shapes():
     assert [tuple(t.shape) for t in seen["rpn"]] == [(2, 128, 15, 20)]
     assert get_submodule(model, taps.rpn_objectness).out_channels == 15
     assert get_submodule(model, taps.rpn_deltas).out_channels == 60
-    # F_d: (R, 256) for the 300 test-mode proposals of each image.
-    assert tuple(seen["box"][0].shape) == (600, 256)
+    # F_d: (R, 256) for the test-mode proposals of each image (TINY_TEST_PROPOSALS each).
+    assert tuple(seen["box"][0].shape) == (2 * TINY_TEST_PROPOSALS, 256)
     # F_s: (R, 64, 14, 14) for the detections; the logits conv maps it to one map per class.
     n_det = sum(len(d["boxes"]) for d in detections)
     assert n_det > 0 and tuple(seen["mask"][0].shape) == (n_det, 64, 14, 14)
@@ -168,3 +169,13 @@ def test_registry_errors_and_team_presets(monkeypatch):
                                                              "options": {"width": 16}}
     with pytest.raises(ValueError, match="already registered"):
         register_preset("narrow_c4")(lambda num_classes: None)
+
+
+def test_tiny_c4_test_proposals_are_an_option_that_every_step_reads():
+    from fastsegm.features.network_pass import rpn_test_selection
+
+    default, _ = build_preset("tiny_c4", 3, **MICRO_OPTIONS)
+    spec, _ = build_preset("tiny_c4", 3, rpn_post_nms_top_n_test=300, **MICRO_OPTIONS)
+    assert rpn_test_selection(default.rpn) == {"pre_nms_top_n": 1000, "post_nms_top_n": TINY_TEST_PROPOSALS,
+                                               "nms_thresh": 0.7}
+    assert rpn_test_selection(spec.rpn)["post_nms_top_n"] == 300
