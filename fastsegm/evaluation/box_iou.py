@@ -15,6 +15,11 @@ add to x2 and y2 before the continuous formula: area = (x2 - x1) * (y2 - y1), in
 Note on comparing with the paper: the authors fed that evaluator inclusive boxes (x2 = x + w - 1),
 so on their own data its net effect was +1 pixel on the physical box, which is what `voc` computes
 on fastsegm's continuous boxes; `authors` is their arithmetic on our coordinates.
+
+`box_iou` computes every convention in float64. `authors_box_iou` is the authors' evaluator
+operation for operation, in float32 as their box lists hold coordinates: the `authors` AP convention
+uses it, so that identical detections give bit-identical IoUs, ties and threshold decisions
+(docs/evaluation.md).
 """
 
 from __future__ import annotations
@@ -60,3 +65,27 @@ def box_iou(boxes_a: np.ndarray, boxes_b: np.ndarray, convention: str = "continu
     with np.errstate(invalid="ignore", divide="ignore"):
         iou = np.where(union > 0, inter / union, 0.0)
     return iou
+
+
+def authors_box_iou(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
+    """Pairwise IoU as the authors' evaluator computes it, in float32, step by step.
+
+    boxes_a: (M, 4), boxes_b: (N, 4) continuous `[x1, y1, x2, y2]` (any float dtype; cast to
+    float32, exact for coordinates that came from a float32 network output). The steps: x2, y2 += 1
+    (chainercv's copy, stored), then maskrcnn-benchmark's `boxlist_iou`: area = (x2 - x1 + 1) *
+    (y2 - y1 + 1), intersection side = max(0, min(x2) - max(x1) + 1), IoU = inter / (area_a +
+    area_b - inter), each operation rounded to float32 in that order. Returns (M, N) float32.
+    """
+    one = np.float32(1)
+    a = np.asarray(boxes_a, dtype=np.float32).reshape(-1, 4).copy()
+    b = np.asarray(boxes_b, dtype=np.float32).reshape(-1, 4).copy()
+    a[:, 2:] += one
+    b[:, 2:] += one
+    area_a = (a[:, 2] - a[:, 0] + one) * (a[:, 3] - a[:, 1] + one)
+    area_b = (b[:, 2] - b[:, 0] + one) * (b[:, 3] - b[:, 1] + one)
+    lt = np.maximum(a[:, None, :2], b[None, :, :2])
+    rb = np.minimum(a[:, None, 2:], b[None, :, 2:])
+    wh = np.maximum(rb - lt + one, np.float32(0))
+    inter = wh[:, :, 0] * wh[:, :, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return inter / (area_a[:, None] + area_b[None, :] - inter)

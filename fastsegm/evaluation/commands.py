@@ -2,7 +2,8 @@
 
 Two modes: one file (`--pred PRED.json --out METRICS.json [--meta-json FILE]`), or every model of a
 training folder (`--models models.json --pred-dir DIR --out-dir DIR`: metrics/{name}.json per model,
-meta from the index, ground truth read once; see `fastsegm.evaluation.folder`).
+meta from the index, ground truth read once; see `fastsegm.evaluation.folder`). What the numbers
+and the conventions mean: docs/evaluation.md.
 """
 
 from __future__ import annotations
@@ -13,6 +14,11 @@ from typing import Any
 
 #: Accepted spellings of a boolean meta value.
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
+#: Spelled out rather than imported, so that building the parser imports no numerical library
+#: (a test checks they equal voc_ap.AP_CONVENTIONS, box_iou.BOX_CONVENTIONS and bootstrap's defaults).
+AP_CHOICES = ("devkit", "exact", "authors")
+BOX_CHOICES = ("continuous", "voc", "authors")
+BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED = 1000, 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,10 +36,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "with the model's meta from the index")
     parser.add_argument("--pred-dir", help="folder mode: the folder of the predictions")
     parser.add_argument("--out-dir", help="folder mode: the folder of the metrics files to write")
-    parser.add_argument("--box-convention", default="continuous",
-                        choices=("continuous", "voc", "authors"),
+    parser.add_argument("--ap-convention", default="devkit", choices=AP_CHOICES,
+                        help="11-point AP arithmetic: devkit (default; recall against the float "
+                             "thresholds np.arange(0, 1.1, 0.1), as the VOC devkit's Python ports), "
+                             "exact (recall >= k/10 in integers) or authors (the authors' chainercv "
+                             "evaluator bit for bit: its tie order and float32 IoUs; implies "
+                             "--box-convention authors); see docs/evaluation.md")
+    parser.add_argument("--box-convention", default=None, choices=BOX_CHOICES,
                         help="box IoU convention: continuous (default), voc (+1 pixel on x2, y2 "
-                             "once) or authors (+1 twice, as the authors' evaluator)")
+                             "once) or authors (+1 twice, as the authors' evaluator; the default "
+                             "and only choice with --ap-convention authors)")
+    parser.add_argument("--bootstrap", type=int, default=BOOTSTRAP_RESAMPLES, metavar="N",
+                        help=f"resamples of the test images for the 95%% interval of each mAP "
+                             f"(default {BOOTSTRAP_RESAMPLES}; 0: no intervals, `bootstrap` is null)")
+    parser.add_argument("--bootstrap-seed", type=int, default=BOOTSTRAP_SEED, metavar="SEED",
+                        help=f"seed of the bootstrap's resamples (default {BOOTSTRAP_SEED})")
     parser.add_argument("--meta-json", metavar="FILE",
                         help="JSON object of RunMeta fields (run, dataset, method, head, variant, "
                              "trial, seed, n_B, budget_s, shuffle) to store as `meta`")
@@ -63,6 +80,15 @@ def _check_mode(args: argparse.Namespace) -> bool:
     return False
 
 
+def _scoring(args: argparse.Namespace) -> dict[str, Any]:
+    """The AP convention and bootstrap options; ValueError for a negative resample count (before
+    anything is read)."""
+    if args.bootstrap < 0:
+        raise ValueError(f"--bootstrap {args.bootstrap}: expected a number of resamples >= 0")
+    return {"ap_convention": args.ap_convention, "bootstrap": args.bootstrap,
+            "bootstrap_seed": args.bootstrap_seed}
+
+
 def _summary(metrics: dict[str, Any]) -> dict[str, float]:
     return {key: round(metrics[key], 2) for key in ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")}
 
@@ -73,7 +99,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
         scored = evaluate_folder(args.gt, args.models, args.pred_dir, args.out_dir,
                                  box_convention=args.box_convention, coco=not args.no_coco,
-                                 progress=not getattr(args, "quiet", False))
+                                 progress=not getattr(args, "quiet", False), **_scoring(args))
         print(json.dumps({name: _summary(metrics) for name, metrics in scored.items()}))
         return 0
 
@@ -94,7 +120,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         meta[key.strip()] = parse_meta_value(key.strip(), value.strip())
     metrics = evaluate(args.gt, args.pred, box_convention=args.box_convention,
                        meta=check_meta(meta), coco=not args.no_coco,
-                       progress=not getattr(args, "quiet", False))
+                       progress=not getattr(args, "quiet", False), **_scoring(args))
     write_json(args.out, metrics)
     print(json.dumps(_summary(metrics)))
     return 0

@@ -1,8 +1,9 @@
-"""`evaluate`: ground truth + predictions -> the metrics dict of METRICS.json (SPEC.md s9).
+"""`evaluate`: ground truth + predictions -> the metrics dict of METRICS.json (docs/evaluation.md).
 
 The one scoring path of every method and baseline: VOC07 11-point mAP at IoU 0.5 and 0.7 for boxes
-and masks (percent), the AP of each class, counts, the box convention, the pycocotools COCO AP at
-the same thresholds as a cross-check, and the run's `meta`.
+and masks (percent), the AP of each class, counts, the conventions used, a bootstrap interval over
+test images for each mAP, the pycocotools COCO AP at the same thresholds as a cross-check, and the
+run's `meta`.
 """
 
 from __future__ import annotations
@@ -14,12 +15,15 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from fastsegm.evaluation.bootstrap import (DEFAULT_RESAMPLES, DEFAULT_SEED, LEVEL, class_means,
+                                           percentile_interval, resample_weights, weighted_aps)
 from fastsegm.evaluation.box_iou import check_convention
 from fastsegm.evaluation.coco_crosscheck import coco_average_precision
 from fastsegm.evaluation.ground_truth import GroundTruth, load_ground_truth
-from fastsegm.evaluation.matching import best_matches, rank_order, true_positives
-from fastsegm.evaluation.predictions import load_predictions
-from fastsegm.evaluation.voc_ap import eleven_point_ap
+from fastsegm.evaluation.matching import BestMatches, best_matches, true_positives
+from fastsegm.evaluation.predictions import Detections, load_predictions
+from fastsegm.evaluation.ranking import image_positions, orders
+from fastsegm.evaluation.voc_ap import check_ap_convention
 from fastsegm.provenance import RunMeta
 
 log = logging.getLogger(__name__)
@@ -30,72 +34,154 @@ IOU_THRESHOLDS = (0.5, 0.7)
 METRIC_KEYS = ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")
 
 
+def resolve_box_convention(ap_convention: str, box_convention: str | None) -> str:
+    """The box convention a run uses: the given one, else the AP convention's own ("authors" for
+    `authors`, "continuous" otherwise). Raises ValueError for an unknown name, or for `authors`
+    with another box convention (their evaluator's box arithmetic is part of it)."""
+    check_ap_convention(ap_convention)
+    if box_convention is None:
+        return "authors" if ap_convention == "authors" else "continuous"
+    check_convention(box_convention)
+    if ap_convention == "authors" and box_convention != "authors":
+        raise ValueError(f"the authors' AP convention computes box IoUs their way (box convention 'authors'); "
+                         f"box convention {box_convention!r} cannot go with it")
+    return box_convention
+
+
 def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
              predictions: Sequence[Any] | str | os.PathLike,
-             box_convention: str = "continuous",
+             box_convention: str | None = None,
              meta: RunMeta | Mapping[str, Any] | None = None,
-             coco: bool = True, progress: bool = True) -> dict[str, Any]:
+             coco: bool = True, progress: bool = True, ap_convention: str = "devkit",
+             bootstrap: int = DEFAULT_RESAMPLES, bootstrap_seed: int = DEFAULT_SEED) -> dict[str, Any]:
     """Score COCO results against COCO instances ground truth.
 
     gt: a COCO instances dict or JSON path (segmentations as polygons or RLE), or a GroundTruth
     already loaded (to score many prediction files against one test set). predictions: a COCO
     results list or JSON path (image_id, category_id, bbox `[x, y, w, h]`, score, segmentation RLE).
-    box_convention: "continuous", "voc" or "authors" (see `fastsegm.evaluation.box_iou`). meta: the
-    run's RunMeta (or a dict of its fields); missing fields are null. coco: run the pycocotools
-    cross-check (most of the time on a large test set). progress: show a tqdm bar.
+    box_convention: "continuous", "voc" or "authors" (see `fastsegm.evaluation.box_iou`; default:
+    the AP convention's). meta: the run's RunMeta (or a dict of its fields); missing fields are null.
+    coco: run the pycocotools cross-check (most of the time on a large test set). progress: show a
+    tqdm bar. ap_convention: "devkit", "exact" or "authors" (`fastsegm.evaluation.voc_ap`).
+    bootstrap: resamples of the test images for the intervals (0: none). bootstrap_seed: their seed.
 
     Returns {mAP50_bbox, mAP50_segm, mAP70_bbox, mAP70_segm (percent; mean over the classes that
     have ground truth), per_class {name: {category_id, num_gt, num_detections, AP50_bbox, ...}}
     (AP null for a class without ground truth), num_images, num_gt, num_detections,
-    num_classes_with_gt, box_convention, ap ("voc07_11point"), coco {AP50_bbox, ...} or None, meta}.
-    Raises FileNotFoundError / ValueError (naming the entry) for missing or bad input.
+    num_classes_with_gt, box_convention, ap_convention, ap ("voc07_11point"), bootstrap {resamples,
+    seed, level, intervals {mAP50_bbox: [low, high], ...}} or None, coco {AP50_bbox, ...} or None,
+    meta}. Raises FileNotFoundError / ValueError (naming the entry) for missing or bad input.
     """
-    check_convention(box_convention)
+    box_convention = resolve_box_convention(ap_convention, box_convention)
+    if isinstance(bootstrap, bool) or not isinstance(bootstrap, (int, np.integer)) or bootstrap < 0:
+        raise ValueError(f"bootstrap resamples must be an integer >= 0, got {bootstrap!r}")
+    if isinstance(bootstrap_seed, bool) or not isinstance(bootstrap_seed, (int, np.integer)) or bootstrap_seed < 0:
+        raise ValueError(f"bootstrap seed must be an integer >= 0, got {bootstrap_seed!r}")
     run_meta = meta if isinstance(meta, RunMeta) else RunMeta.from_dict(meta or {})
     started = time.perf_counter()
     truth = gt if isinstance(gt, GroundTruth) else load_ground_truth(gt)
     dets = load_predictions(predictions, truth)
     loaded = time.perf_counter()
 
-    matches = best_matches(truth, dets, box_convention, progress=progress)
-    order = rank_order(dets)
-    ranked_category = dets.category_id[order]
-    num_gt = {int(c): int(n) for c, n in zip(*np.unique(truth.category_id, return_counts=True))}
+    authors = ap_convention == "authors"
+    if authors and truth.category_ids.min() < 0:
+        raise ValueError(f"{truth.source}: category id {int(truth.category_ids.min())} < 0; the authors' "
+                         "evaluator indexes classes by label (0, 1, ...), so its convention needs ids >= 0")
+    matches = best_matches(truth, dets, box_convention, progress=progress, float32=authors)
+    num_images = int(truth.image_ids.size)
+    # Row 0: the test set itself; rows 1..: the bootstrap's resampled test sets.
+    weights = np.vstack([np.ones((1, num_images), np.int64),
+                         resample_weights(num_images, int(bootstrap), bootstrap_seed)])
+    aps = class_aps(truth, dets, matches, ap_convention, weights)
+    num_gt = _gt_per_image(truth).sum(axis=0)
     per_class: dict[str, dict[str, Any]] = {
-        name: {"category_id": int(c), "num_gt": num_gt.get(int(c), 0),
-               "num_detections": int((dets.category_id == c).sum())}
-        for c, name in zip(truth.category_ids, truth.category_names)}
-    for kind, kind_matches in matches.items():
-        for threshold in IOU_THRESHOLDS:
-            ranked_tp = true_positives(order, kind_matches, threshold)[order]
-            for c, name in zip(truth.category_ids, truth.category_names):
-                ap = eleven_point_ap(ranked_tp[ranked_category == c], num_gt.get(int(c), 0))
-                per_class[name][_ap_key(kind, threshold)] = None if ap is None else 100.0 * ap
+        name: {"category_id": int(c), "num_gt": int(num_gt[k]), "num_detections": int((dets.category_id == c).sum())}
+        for k, (c, name) in enumerate(zip(truth.category_ids, truth.category_names))}
+    metrics: dict[str, Any] = {}
+    intervals: dict[str, list[float] | None] = {}
+    for key, table in aps.items():
+        for k, name in enumerate(truth.category_names):
+            per_class[name][key] = None if np.isnan(table[0, k]) else 100.0 * float(table[0, k])
+        metrics[f"m{key}"] = _mean_ap(table[0], truth, dets, authors)
+        intervals[f"m{key}"] = percentile_interval(100.0 * class_means(table[1:]), LEVEL) if bootstrap else None
     matched = time.perf_counter()
 
-    metrics: dict[str, Any] = {}
-    for kind in ("bbox", "segm"):
-        for threshold in IOU_THRESHOLDS:
-            values = [entry[_ap_key(kind, threshold)] for entry in per_class.values()]
-            values = [v for v in values if v is not None]
-            metrics[f"m{_ap_key(kind, threshold)}"] = float(np.mean(values))
     metrics = {key: metrics[key] for key in METRIC_KEYS}
     metrics.update(
         per_class=per_class,
-        num_images=int(truth.image_ids.size),
+        num_images=num_images,
         num_gt=int(truth.image_id.size),
         num_detections=len(dets),
-        num_classes_with_gt=len(num_gt),
+        num_classes_with_gt=int((num_gt > 0).sum()),
         box_convention=box_convention,
+        ap_convention=ap_convention,
         ap="voc07_11point",
+        bootstrap={"resamples": int(bootstrap), "seed": int(bootstrap_seed), "level": LEVEL,
+                   "intervals": {key: intervals[key] for key in METRIC_KEYS}} if bootstrap else None,
         coco=coco_average_precision(truth, dets, IOU_THRESHOLDS) if coco else None,
         meta=run_meta.to_dict(),
     )
-    log.info("evaluated %d detections on %d images: load %.1f s, VOC07 %.1f s, COCO %.1f s",
-             len(dets), truth.image_ids.size, loaded - started, matched - loaded,
-             time.perf_counter() - matched)
+    log.info("evaluated %d detections on %d images: load %.1f s, VOC07 + bootstrap %.1f s, COCO %.1f s",
+             len(dets), num_images, loaded - started, matched - loaded, time.perf_counter() - matched)
     return metrics
+
+
+def class_aps(truth: GroundTruth, dets: Detections, matches: dict[str, BestMatches], ap_convention: str,
+              weights: np.ndarray) -> dict[str, np.ndarray]:
+    """The AP (fraction) of every class under every row of image weights, per kind and threshold.
+
+    matches: `best_matches` of the detections. weights: (R, I) how often each test image (in
+    ground-truth order) counts in each row; a row of ones is the test set itself. Returns
+    {"AP50_bbox": (R, K) float64, ...}, K the classes in category order, NaN where a row has no
+    ground truth of the class. The true positives are decided once per kind and threshold (in the
+    convention's claim order) and only reweighted per row: see `fastsegm.evaluation.bootstrap`.
+    """
+    order = orders(truth, dets, ap_convention)
+    ranked_image = image_positions(truth, dets.image_id)[order.rank]
+    ranked_category = dets.category_id[order.rank]
+    gt_counts = _gt_per_image(truth)
+    weighted_gt = np.rint(weights.astype(np.float64) @ gt_counts.astype(np.float64)).astype(np.int64)
+    has_gt = gt_counts.sum(axis=0) > 0
+    class_rows = [np.flatnonzero(ranked_category == c) for c in truth.category_ids]
+    result = {}
+    for kind, kind_matches in matches.items():
+        for threshold in IOU_THRESHOLDS:
+            ranked_tp = true_positives(order.claim, kind_matches, threshold)[order.rank]
+            table = np.full((weights.shape[0], truth.category_ids.size), np.nan)
+            for k, rows in enumerate(class_rows):
+                if has_gt[k]:
+                    table[:, k] = weighted_aps(ranked_tp[rows], ranked_image[rows], weighted_gt[:, k], weights,
+                                               ap_convention)
+            result[_ap_key(kind, threshold)] = table
+    return result
 
 
 def _ap_key(kind: str, threshold: float) -> str:
     return f"AP{round(100 * threshold)}_{kind}"
+
+
+def _gt_per_image(truth: GroundTruth) -> np.ndarray:
+    """(I, K) ground-truth instances of each class (column, in category order) in each image."""
+    image = image_positions(truth, truth.image_id)
+    column = np.searchsorted(truth.category_ids, truth.category_id)
+    size = truth.image_ids.size * truth.category_ids.size
+    flat = np.bincount(image * truth.category_ids.size + column, minlength=size)
+    return flat.reshape(truth.image_ids.size, truth.category_ids.size)
+
+
+def _mean_ap(aps: np.ndarray, truth: GroundTruth, dets: Detections, authors: bool) -> float:
+    """The mAP (percent) of one row of per-class APs (fractions, NaN = no ground truth).
+
+    The authors' evaluator averages with np.nanmean over an array indexed by class label, of length
+    1 + the largest label in the ground truth or the detections, NaN wherever a label has no AP;
+    that layout is rebuilt here (labels = category ids), since np.nanmean's pairwise sum rounds by
+    position. The other conventions average the classes that have ground truth.
+    """
+    if not authors:
+        return float(np.mean([100.0 * a for a in aps if not np.isnan(a)]))
+    largest = int(max(truth.category_id.max(), dets.category_id.max(initial=0)))
+    layout = np.full(largest + 1, np.nan)
+    for k, c in enumerate(truth.category_ids):
+        if c <= largest:
+            layout[c] = aps[k]
+    return 100.0 * float(np.nanmean(layout))

@@ -54,26 +54,29 @@ def folder_jobs(models_index: str | os.PathLike, pred_dir: str | os.PathLike,
 
 
 def evaluate_folder(gt: str | os.PathLike, models_index: str | os.PathLike, pred_dir: str | os.PathLike,
-                    out_dir: str | os.PathLike, box_convention: str = "continuous", coco: bool = True,
-                    progress: bool = True) -> dict[str, dict[str, Any]]:
+                    out_dir: str | os.PathLike, box_convention: str | None = None, coco: bool = True,
+                    progress: bool = True, **scoring: Any) -> dict[str, dict[str, Any]]:
     """Score `pred_dir/{name}.json` of every model of `models_index`; write `out_dir/{name}.json`.
 
     gt: the test set's COCO instances JSON, read once. Each metrics file is written atomically as
-    soon as it is scored, with the index entry's meta. Returns name -> metrics dict.
+    soon as it is scored, with the index entry's meta. scoring: `evaluate`'s ap_convention,
+    bootstrap and bootstrap_seed (one value for every model, so their intervals share the
+    resamples). Returns name -> metrics dict.
     Raises FileNotFoundError / ValueError (naming the file and entry) for bad input; nothing is
     written when the index or the folder is bad.
     """
     from fastsegm.atomic import write_json
-    from fastsegm.evaluation.evaluate import evaluate
+    from fastsegm.evaluation.evaluate import evaluate, resolve_box_convention
     from fastsegm.evaluation.ground_truth import load_ground_truth
 
+    resolve_box_convention(scoring.get("ap_convention", "devkit"), box_convention)  # fail before reading
     jobs = folder_jobs(models_index, pred_dir, out_dir)
     truth = load_ground_truth(gt)
     results = {}
     for name, meta, pred, out in jobs:
         try:
             metrics = evaluate(truth, pred, box_convention=box_convention, meta=meta, coco=coco,
-                               progress=progress)
+                               progress=progress, **scoring)
         except ValueError as exc:
             raise ValueError(f"model {name}: {exc}") from None
         write_json(out, metrics)

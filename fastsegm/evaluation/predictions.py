@@ -26,7 +26,8 @@ class Detections:
     """A checked COCO results list, D entries in file order.
 
     `image_id`, `category_id` (D,) int64; `scores` (D,) float64; `boxes_xywh` (D, 4) float64 COCO
-    `[x, y, w, h]`; `rles` D compressed RLE dicts of the full image.
+    `[x, y, w, h]`; `rles` D compressed RLE dicts of the full image; `areas` (D,) int64 mask areas
+    (None when not known: the authors' mask IoU needs them to tell two empty masks apart).
     """
 
     image_id: np.ndarray
@@ -34,6 +35,7 @@ class Detections:
     scores: np.ndarray
     boxes_xywh: np.ndarray
     rles: list[dict[str, Any]]
+    areas: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.image_id.size)
@@ -92,6 +94,6 @@ def load_predictions(predictions: Sequence[Any] | str | os.PathLike, gt: GroundT
         image_id[i], category_id[i] = image, category
     boxes = boxes_array([entry["bbox"] for entry in entries], entry_name)
     scores = scores_array([entry["score"] for entry in entries], entry_name)
-    check_compressed(rles, entry_name)
+    areas = check_compressed(rles, entry_name)
     return Detections(image_id=image_id, category_id=category_id, scores=scores,
-                      boxes_xywh=boxes, rles=rles)
+                      boxes_xywh=boxes, rles=rles, areas=areas)

@@ -1,42 +1,99 @@
-"""PASCAL VOC 2007 average precision: the 11-point interpolated AP.
+"""PASCAL VOC 2007 average precision: the 11-point interpolated AP, under three recall conventions.
 
-AP = (1/11) * sum over t in {0, 0.1, ..., 1} of p(t), where p(t) is the highest precision at any
-point of the ranked list whose recall is >= t, and 0 if no point reaches recall t. Recall >= k/10
-is decided in integers (10 * TP >= k * n_gt), so a recall of exactly 0.3 reaches t = 0.3; the devkit
-and its Python ports compare with `np.arange(0, 1.1, 0.1)`, whose 0.30000000000000004,
-0.6000000000000001 and 0.7000000000000001 miss a recall of exactly 3/10, 6/10 or 7/10. This only
-matters when a class has a multiple of 10 instances.
+AP = (1/11) * sum over the recall levels t_0..t_10 of p(t), where p(t) is the highest precision at
+any point of the ranked list whose recall is >= t, and 0 if no point reaches t. The conventions
+differ only in how "recall >= t" is decided (docs/evaluation.md):
+
+- `devkit` (the default): recall = TP / n_gt in float64 against the float thresholds of
+  `np.arange(0., 1.1, 0.1)`, as the devkit's Python ports and chainercv compute it. Three of those
+  thresholds lie just above k/10 (0.30000000000000004, 0.6000000000000001, 0.7000000000000001), so
+  a recall of exactly 3/10, 3/5 or 7/10 misses them: this matters when a class's ground-truth count
+  is a multiple of 5. Same detections, same AP as every VOC07 implementation.
+- `exact`: recall >= k/10 decided in integers (10 * TP >= k * n_gt), the rational reading.
+- `authors`: the devkit's thresholds, as chainercv (the authors' evaluator) has them; the rest of
+  that evaluator (its tie order, its float32 IoUs) lives in `ranking` and `matching`.
+
+Every convention sums p(t) / 11 one threshold after the other, in threshold order, the devkit's
+`ap = ap + p / 11` (which fixes the last bit of the float64 result).
+
+The AP is computed from the precision / recall curve at the true positives only: precision peaks
+there (it falls at every false positive), so the best precision at recall >= t is the best over the
+true positives at or after the first one that reaches t. That lets `curve_ap` take many weighted
+curves at once, the resampled test sets of `fastsegm.evaluation.bootstrap`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-#: The recall levels k / 10 of the 11-point AP, as integers k.
+#: The recall conventions of the 11-point AP (see the module docstring).
+AP_CONVENTIONS = ("devkit", "exact", "authors")
+#: The devkit's recall thresholds, as its Python ports build them.
+DEVKIT_THRESHOLDS = np.arange(0.0, 1.1, 0.1)
+#: The recall levels k / 10 of the exact convention, as integers k.
 RECALL_STEPS = np.arange(11)
 
 
-def eleven_point_ap(is_tp: np.ndarray, num_gt: int) -> float | None:
+def check_ap_convention(convention: str) -> str:
+    """The convention name itself; raises ValueError for an unknown one."""
+    if convention not in AP_CONVENTIONS:
+        raise ValueError(f"unknown AP convention {convention!r}; expected one of {list(AP_CONVENTIONS)}")
+    return convention
+
+
+def curve_ap(tp_counts: np.ndarray, det_counts: np.ndarray, num_gt: np.ndarray,
+             convention: str = "devkit") -> np.ndarray:
+    """The 11-point AP (fraction) of R ranked lists, from their curves at the true positives.
+
+    tp_counts, det_counts: (R, T) integers, at the j-th true positive of the (unweighted) ranked
+    list: the true positives and the detections counted up to and including it (in a weighted list,
+    sums of weights; a row may repeat a point, or have 0 detections before its first weighted one).
+    num_gt: (R,) ground-truth instances of each list. Returns (R,) float64: the AP of each row, NaN
+    where num_gt is 0 (AP undefined), 0 where there is ground truth but T = 0.
+    """
+    check_ap_convention(convention)
+    tp = np.asarray(tp_counts)
+    dets = np.asarray(det_counts)
+    num_gt = np.asarray(num_gt).reshape(-1)
+    rows = num_gt.size
+    tp = tp.reshape(rows, -1)
+    dets = dets.reshape(rows, -1)
+    ap = np.zeros(rows, dtype=np.float64)
+    if tp.shape[1]:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            precision = np.where(dets > 0, tp / np.where(dets > 0, dets, 1), 0.0)
+            recall = tp / num_gt[:, None]
+        # Best precision at or after each true positive: the interpolated precision of its recall.
+        envelope = np.maximum.accumulate(precision[:, ::-1], axis=1)[:, ::-1]
+        last = tp.shape[1] - 1
+        for k in range(11):
+            if convention == "exact":
+                short = 10 * tp < k * num_gt[:, None]
+            else:
+                short = recall < DEVKIT_THRESHOLDS[k]
+            first = short.sum(axis=1)   # rows are non-decreasing: the first point reaching t_k
+            p = np.where(first <= last, envelope[np.arange(rows), np.minimum(first, last)], 0.0)
+            ap = ap + p / 11
+    return np.where(num_gt > 0, ap, np.nan)
+
+
+def eleven_point_ap(is_tp: np.ndarray, num_gt: int, convention: str = "devkit") -> float | None:
     """The VOC07 11-point AP of one class, as a fraction in [0, 1].
 
     is_tp: (D,) bool, the class's detections in rank order, True for a true positive. num_gt: the
-    class's ground-truth instances. Returns None when num_gt is 0 (AP undefined: the class is left
-    out of the mean), 0.0 when there are instances but no detection.
+    class's ground-truth instances. convention: one of AP_CONVENTIONS. Returns None when num_gt is 0
+    (AP undefined: the class is left out of the mean), 0.0 when there are instances but no true
+    positive. Raises ValueError for a negative num_gt, more true positives than instances, or an
+    unknown convention.
     """
+    check_ap_convention(convention)
     if num_gt < 0:
         raise ValueError(f"num_gt must be >= 0, got {num_gt}")
     if num_gt == 0:
         return None
     is_tp = np.asarray(is_tp, dtype=bool).reshape(-1)
-    if is_tp.size == 0:
-        return 0.0
-    tp = np.cumsum(is_tp, dtype=np.int64)
-    if tp[-1] > num_gt:
-        raise ValueError(f"{int(tp[-1])} true positives but only {num_gt} ground-truth instances")
-    precision = tp / np.arange(1, is_tp.size + 1, dtype=np.float64)
-    # Best precision at or beyond each rank: the interpolated precision of that rank's recall.
-    envelope = np.maximum.accumulate(precision[::-1])[::-1]
-    # First rank whose recall reaches k/10 (tp is non-decreasing, so a binary search finds it).
-    first = np.searchsorted(10 * tp, RECALL_STEPS * num_gt, side="left")
-    reached = first < is_tp.size
-    return float(envelope[first[reached]].sum() / 11.0)
+    positions = np.flatnonzero(is_tp)
+    if positions.size > num_gt:
+        raise ValueError(f"{positions.size} true positives but only {num_gt} ground-truth instances")
+    tp_counts = np.arange(1, positions.size + 1, dtype=np.int64)[None, :]
+    return float(curve_ap(tp_counts, positions[None, :] + 1, np.array([num_gt]), convention)[0])

@@ -126,6 +126,20 @@ def test_folder_mode_scores_every_model_as_the_one_file_mode_does(files, capsys)
     assert sorted(p.name for p in (folder / "metrics").iterdir()) == ["ours_nB2.json", "ours_nB5.json"]
 
 
+def test_folder_mode_passes_the_conventions_and_the_bootstrap_to_every_model(files, capsys):
+    folder = _folder(files)
+    assert main(_folder_args(files, folder) + ["--no-coco", "--ap-convention", "authors", "--bootstrap", "20",
+                                               "--bootstrap-seed", "5"]) == 0
+    for name in ("ours_nB2", "ours_nB5"):
+        metrics = json.loads((folder / "metrics" / f"{name}.json").read_text())
+        assert (metrics["ap_convention"], metrics["box_convention"]) == ("authors", "authors")
+        assert (metrics["bootstrap"]["resamples"], metrics["bootstrap"]["seed"]) == (20, 5)
+    other = _folder(files / "other")
+    assert main(_folder_args(files, other) + ["--ap-convention", "authors", "--box-convention", "continuous"]) == 2
+    assert "box convention 'continuous' cannot go with it" in capsys.readouterr().err
+    assert not (other / "metrics").exists()   # refused before anything is read
+
+
 def test_folder_mode_reads_the_ground_truth_once(files, monkeypatch):
     import fastsegm.evaluation.ground_truth as ground_truth
 

@@ -1,10 +1,11 @@
-"""The VOC07 11-point AP on ranked lists whose AP is worked out by hand."""
+"""The VOC07 11-point AP on ranked lists whose AP is worked out by hand, under each convention."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from fastsegm.evaluation.voc_ap import eleven_point_ap
+from fastsegm.evaluation.voc_ap import AP_CONVENTIONS, curve_ap, eleven_point_ap
 
 
 def test_one_true_positive_is_perfect():
@@ -26,10 +27,53 @@ def test_false_positive_first_halves_the_precision():
     assert eleven_point_ap([False, True], 1) == pytest.approx(0.5)
 
 
-def test_recall_exactly_three_tenths_reaches_t_equal_three_tenths():
-    # 3 of 10 found at precision 1: t = 0, .1, .2, .3 -> 1. np.arange(0, 1.1, 0.1)'s
-    # 0.30000000000000004 would miss recall 0.3 and give 3/11.
-    assert eleven_point_ap([True, True, True], 10) == pytest.approx(4 / 11)
+def test_recall_exactly_three_tenths_reaches_t_equal_three_tenths_only_when_exact():
+    # 3 of 10 found at precision 1: exactly, t = 0, .1, .2, .3 -> 1 (4/11); the devkit's
+    # np.arange(0, 1.1, 0.1) has 0.30000000000000004, which recall 0.3 misses (3/11).
+    assert eleven_point_ap([True, True, True], 10, "exact") == pytest.approx(4 / 11)
+    assert eleven_point_ap([True, True, True], 10) == pytest.approx(3 / 11)
+    assert eleven_point_ap([True, True, True], 10, "authors") == eleven_point_ap([True] * 3, 10, "devkit")
+
+
+@pytest.mark.parametrize("found, num_gt, exact_points, devkit_points", [
+    (3, 5, 7, 6),     # recall 3/5 = 0.6 misses 0.6000000000000001
+    (6, 10, 7, 6),
+    (7, 10, 8, 7),    # 0.7 misses 0.7000000000000001
+    (4, 5, 9, 9),     # 0.8 = 8 * 0.1 exactly: no difference
+    (5, 10, 6, 6),
+    (3, 7, 5, 5),     # not a multiple of 5: no recall equals a threshold that differs
+])
+def test_devkit_thresholds_differ_only_at_three_tenths_six_and_seven(found, num_gt, exact_points, devkit_points):
+    ranked = [True] * found
+    assert eleven_point_ap(ranked, num_gt, "exact") == pytest.approx(exact_points / 11)
+    assert eleven_point_ap(ranked, num_gt, "devkit") == pytest.approx(devkit_points / 11)
+
+
+def test_ap_is_summed_threshold_by_threshold_as_the_devkit():
+    # ap = ap + p / 11 in threshold order fixes the last bit; a plain sum / 11 can differ there.
+    ranked = [True, False, True, False, False, True, True]
+    precision = np.cumsum(ranked) / np.arange(1, 8)
+    recall = np.cumsum(ranked) / 6
+    expected = 0.0
+    for t in np.arange(0.0, 1.1, 0.1):
+        expected += (np.max(precision[recall >= t]) if np.sum(recall >= t) else 0) / 11
+    assert eleven_point_ap(ranked, 6) == expected
+
+
+def test_weighted_curves_score_each_row():
+    # Row 0: the list itself; row 1: image weights double every point (same AP); row 2: no GT.
+    tp, dets = np.array([[1, 2], [2, 4], [1, 1]]), np.array([[1, 3], [2, 6], [1, 2]])
+    aps = curve_ap(tp, dets, np.array([2, 4, 0]))
+    assert aps[0] == pytest.approx((6 + 5 * 2 / 3) / 11) and aps[1] == aps[0] and np.isnan(aps[2])
+    assert curve_ap(np.zeros((1, 0), int), np.zeros((1, 0), int), np.array([3]))[0] == 0.0
+
+
+@pytest.mark.parametrize("call", [lambda: eleven_point_ap([True], 1, "rational"),
+                                  lambda: curve_ap(np.ones((1, 1)), np.ones((1, 1)), np.ones(1), "voc12")])
+def test_unknown_convention_is_an_error(call):
+    with pytest.raises(ValueError, match="unknown AP convention .* expected one of"):
+        call()
+    assert AP_CONVENTIONS == ("devkit", "exact", "authors")
 
 
 def test_no_detection_scores_zero_and_no_ground_truth_is_undefined():
@@ -39,6 +83,8 @@ def test_no_detection_scores_zero_and_no_ground_truth_is_undefined():
     assert eleven_point_ap([], 0) is None
 
 
-def test_more_true_positives_than_instances_is_an_error():
+def test_more_true_positives_than_instances_and_negative_counts_are_errors():
     with pytest.raises(ValueError, match="true positives"):
         eleven_point_ap([True, True], 1)
+    with pytest.raises(ValueError, match="num_gt must be >= 0"):
+        eleven_point_ap([True], -1)

@@ -1,0 +1,89 @@
+"""Bootstrap intervals over test images: how much an mAP moves when the test set is redrawn.
+
+A resample draws as many images as the test set has, uniformly with replacement (seeded); an image
+drawn w times counts w times, its detections and its ground truth alike. Its mAP is computed with
+the same matches, rank order and recall convention as the point estimate, so nothing is matched or
+sorted again: each image's true / false positives are fixed by its own detections and ground truth,
+and a resample only reweights them. The copies of a detection are taken to sit next to each other in
+the ranked list (equal scores keep the list's order), so the precision / recall curve of a resample
+at each true positive is made of weighted running sums, and the 11-point AP of that curve is the AP
+of the resampled test set (`voc_ap.curve_ap`). The 95 % interval is the 2.5th to 97.5th percentile
+of the resampled mAPs (numpy's linear interpolation). A class absent from a resample's ground truth
+is left out of that resample's mean, as a class without ground truth is left out of the mAP.
+
+Every metrics file of one test set with the same seed and resample count uses the same resamples,
+so the intervals of two methods on that test set come from the same redrawn test sets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fastsegm.evaluation.voc_ap import curve_ap
+
+#: Resamples and seed of `fastsegm evaluate` unless told otherwise.
+DEFAULT_RESAMPLES = 1000
+DEFAULT_SEED = 0
+#: The coverage of the intervals.
+LEVEL = 0.95
+#: Elements of one (resamples x detections) block of running sums, to bound memory on large sets.
+BLOCK_ELEMENTS = 1 << 22
+
+
+def resample_weights(num_images: int, resamples: int, seed: int) -> np.ndarray:
+    """How often each image is drawn in each resample: (resamples, num_images) int64, rows summing
+    to num_images. Raises ValueError for a negative count or no image."""
+    if resamples < 0:
+        raise ValueError(f"bootstrap resamples must be >= 0, got {resamples}")
+    if num_images < 1:
+        raise ValueError("a bootstrap needs at least one test image")
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, num_images, size=(resamples, num_images))
+    flat = draws + (np.arange(resamples) * num_images)[:, None]
+    return np.bincount(flat.ravel(), minlength=resamples * num_images).reshape(resamples, num_images)
+
+
+def weighted_aps(ranked_tp: np.ndarray, ranked_image: np.ndarray, num_gt: np.ndarray,
+                 weights: np.ndarray, convention: str) -> np.ndarray:
+    """The 11-point AP (fraction) of one class under each row of image weights.
+
+    ranked_tp: (D,) bool, the class's detections in rank order, True for a true positive.
+    ranked_image: (D,) the position of each one's image in the test set (0..I-1). num_gt: (R,) the
+    class's ground truth under each row of weights (weights @ the class's per-image counts).
+    weights: (R, I) integer image counts (a row of ones is the test set itself). Returns (R,)
+    float64, NaN where a row has no ground truth of the class.
+    """
+    positions = np.flatnonzero(ranked_tp)
+    rows = weights.shape[0]
+    if positions.size == 0:
+        empty = np.zeros((rows, 0), np.int64)
+        return curve_ap(empty, empty, num_gt, convention)
+    tp_counts = np.cumsum(weights[:, ranked_image[positions]], axis=1)
+    # Detections counted up to each true positive; nothing after the last one matters.
+    images = ranked_image[:positions[-1] + 1]
+    det_counts = np.empty_like(tp_counts)
+    step = max(1, BLOCK_ELEMENTS // images.size)
+    for start in range(0, rows, step):
+        block = np.cumsum(weights[start:start + step][:, images], axis=1)
+        det_counts[start:start + step] = block[:, positions]
+    return curve_ap(tp_counts, det_counts, num_gt, convention)
+
+
+def class_means(aps: np.ndarray) -> np.ndarray:
+    """Mean over the classes (columns) that are not NaN, per row; NaN for a row with none."""
+    valid = ~np.isnan(aps)
+    counts = valid.sum(axis=1)
+    sums = np.where(valid, aps, 0.0).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def percentile_interval(values: np.ndarray, level: float = LEVEL) -> list[float] | None:
+    """[low, high]: the central `level` percentile interval of the finite values, or None if none."""
+    finite = np.asarray(values, dtype=np.float64)
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return None
+    tail = (100.0 - 100.0 * level) / 2.0   # 2.5 for 0.95, exactly
+    low, high = np.percentile(finite, [tail, 100.0 - tail])
+    return [float(low), float(high)]
