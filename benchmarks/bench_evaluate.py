@@ -5,11 +5,14 @@ ground-truth objects (distinct classes of 21) and 100 detections per image, ever
 full-image mask as compressed RLE. Objects are random ellipse polygons; each object gets a few
 jittered detections of its class (true positives and duplicates), the rest are strays of random
 classes, some on top of objects. Target (issue 4): under 60 s on one core. `evaluate` is timed
-from the JSON files (parsing included), with and without the pycocotools cross-check; the CSV holds
-wall-clock and process CPU seconds (on a shared machine the CPU time is the one-core figure).
+from the JSON files (parsing included), with and without the pycocotools cross-check, with the
+default bootstrap intervals (1000 resamples) and without them, and under the authors' AP
+convention; the CSV holds wall-clock and process CPU seconds (on a shared machine the CPU time is
+the one-core figure).
 
     python benchmarks/bench_evaluate.py                      # full size, median of 3
     python benchmarks/bench_evaluate.py --repeats 1 --images 300
+    python benchmarks/bench_evaluate.py --images 90 --classes 10   # the tiny scale's test split
 """
 
 from __future__ import annotations
@@ -31,8 +34,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-COLUMNS = ("case", "repeat", "seconds", "cpu_seconds", "num_images", "num_gt", "num_detections", "height", "width",
-           "cpu", "python")
+COLUMNS = ("case", "repeat", "seconds", "cpu_seconds", "ap_convention", "bootstrap", "coco", "num_images", "num_gt",
+           "num_detections", "height", "width", "cpu", "python")
 
 
 def ellipse(cx: float, cy: float, ax: float, ay: float, angle: float, n: int = 24) -> list[float]:
@@ -101,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--repeats", type=int, default=3, help="runs per case; the median is reported")
     parser.add_argument("--no-coco", action="store_true", help="time only without the cross-check")
+    parser.add_argument("--bootstrap", type=int, default=1000, help="resamples of the cases with intervals")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="results/bench/evaluate.csv", help="CSV of every run")
     args = parser.parse_args(argv)
@@ -113,22 +117,27 @@ def main(argv: list[str] | None = None) -> int:
                                  args.height, args.width, args.seed)
     print(f"built {len(gt['images'])} images, {len(gt['annotations'])} GT, {len(results)} "
           f"detections in {time.perf_counter() - started:.1f} s")
-    cases = [("without_coco", False)] + ([] if args.no_coco else [("with_coco", True)])
+    # (case, coco, bootstrap resamples, AP convention): evaluate's defaults are devkit with intervals.
+    cases = [("without_coco_no_bootstrap", False, 0, "devkit"), ("without_coco", False, args.bootstrap, "devkit"),
+             ("authors_without_coco", False, args.bootstrap, "authors")]
+    cases += [] if args.no_coco else [("with_coco", True, args.bootstrap, "devkit")]
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_evaluate_") as tmp:
         gt_path, pred_path = Path(tmp) / "gt.json", Path(tmp) / "pred.json"
         gt_path.write_text(json.dumps(gt))
         pred_path.write_text(json.dumps(results))
         del gt, results
-        for case, coco in cases:
+        for case, coco, bootstrap, convention in cases:
             times, cpu_times = [], []
             for repeat in range(args.repeats):
                 tic, cpu_tic = time.perf_counter(), time.process_time()
-                metrics = evaluate(gt_path, pred_path, coco=coco, progress=False)
+                metrics = evaluate(gt_path, pred_path, coco=coco, progress=False, bootstrap=bootstrap,
+                                   ap_convention=convention)
                 times.append(time.perf_counter() - tic)
                 cpu_times.append(time.process_time() - cpu_tic)
                 rows.append({"case": case, "repeat": repeat, "seconds": round(times[-1], 3),
-                             "cpu_seconds": round(cpu_times[-1], 3),
+                             "cpu_seconds": round(cpu_times[-1], 3), "ap_convention": convention,
+                             "bootstrap": bootstrap, "coco": coco,
                              "num_images": metrics["num_images"], "num_gt": metrics["num_gt"],
                              "num_detections": metrics["num_detections"], "height": args.height,
                              "width": args.width, "cpu": platform.processor() or platform.machine(),
