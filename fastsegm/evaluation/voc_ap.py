@@ -13,8 +13,10 @@ differ only in how "recall >= t" is decided (docs/evaluation.md):
 - `authors`: the devkit's thresholds, as chainercv (the authors' evaluator) has them; the rest of
   that evaluator (its tie order, its float32 IoUs) lives in `ranking` and `matching`.
 
-Every convention sums p(t) / 11 one threshold after the other, in threshold order, the devkit's
-`ap = ap + p / 11` (which fixes the last bit of the float64 result).
+`authors` sums p(t) / 11 one threshold after the other, their `ap += p / 11`, which fixes the last
+bit of the float64 result (eleven times 1/11 is 1 + 2**-52: a perfect class scores a hair above 1).
+`devkit` and `exact` divide the sum of the p(t) by 11, so a perfect class scores exactly 1; the
+devkit's own running sum differs from that by a few units in the last place at most.
 
 The AP is computed from the precision / recall curve at the true positives only: precision peaks
 there (it falls at every false positive), so the best precision at recall >= t is the best over the
@@ -66,14 +68,19 @@ def curve_ap(tp_counts: np.ndarray, det_counts: np.ndarray, num_gt: np.ndarray,
         # Best precision at or after each true positive: the interpolated precision of its recall.
         envelope = np.maximum.accumulate(precision[:, ::-1], axis=1)[:, ::-1]
         last = tp.shape[1] - 1
+        points = np.zeros((rows, 11))
         for k in range(11):
             if convention == "exact":
                 short = 10 * tp < k * num_gt[:, None]
             else:
                 short = recall < DEVKIT_THRESHOLDS[k]
             first = short.sum(axis=1)   # rows are non-decreasing: the first point reaching t_k
-            p = np.where(first <= last, envelope[np.arange(rows), np.minimum(first, last)], 0.0)
-            ap = ap + p / 11
+            points[:, k] = np.where(first <= last, envelope[np.arange(rows), np.minimum(first, last)], 0.0)
+        if convention == "authors":
+            for k in range(11):
+                ap = ap + points[:, k] / 11
+        else:
+            ap = points.sum(axis=1) / 11
     return np.where(num_gt > 0, ap, np.nan)
 
 

@@ -49,15 +49,19 @@ def test_devkit_thresholds_differ_only_at_three_tenths_six_and_seven(found, num_
     assert eleven_point_ap(ranked, num_gt, "devkit") == pytest.approx(devkit_points / 11)
 
 
-def test_ap_is_summed_threshold_by_threshold_as_the_devkit():
-    # ap = ap + p / 11 in threshold order fixes the last bit; a plain sum / 11 can differ there.
+def test_authors_sum_threshold_by_threshold_the_others_divide_the_sum():
+    # The authors' ap += p / 11 fixes the last bit: a perfect class scores 1 + 2**-52 there, exactly 1
+    # under devkit and exact.
+    assert eleven_point_ap([True], 1, "authors") == 1.0000000000000002
+    assert eleven_point_ap([True], 1, "devkit") == 1.0 == eleven_point_ap([True], 1, "exact")
     ranked = [True, False, True, False, False, True, True]
     precision = np.cumsum(ranked) / np.arange(1, 8)
     recall = np.cumsum(ranked) / 6
     expected = 0.0
     for t in np.arange(0.0, 1.1, 0.1):
         expected += (np.max(precision[recall >= t]) if np.sum(recall >= t) else 0) / 11
-    assert eleven_point_ap(ranked, 6) == expected
+    assert eleven_point_ap(ranked, 6, "authors") == expected
+    assert eleven_point_ap(ranked, 6, "devkit") == pytest.approx(expected, abs=1e-15)
 
 
 def test_weighted_curves_score_each_row():
