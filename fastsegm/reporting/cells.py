@@ -22,8 +22,11 @@ import numpy as np
 
 from fastsegm.reporting.collect import METRIC_KEYS
 from fastsegm.reporting.runs import Run
+from fastsegm.reporting.scoring import EXTRA_KEYS
 
-VALUE_KEYS = METRIC_KEYS + ("train_time_s", "after_acquisition_s")
+#: The values summarised over trials: the mAPs, their interval bounds and COCO cross-check (each a
+#: mean over the trials that have one), and the two times.
+VALUE_KEYS = METRIC_KEYS + EXTRA_KEYS + ("train_time_s", "after_acquisition_s")
 #: Variant label a baseline's one-epoch (shuffled) run carries for the shuffling ablation.
 ONE_EPOCH_VARIANT = "one_epoch"
 NO_SHUFFLE_VARIANT = "no_shuffle"

@@ -3,7 +3,8 @@
 The checks name the paper's methods (roles); the report passes the measured cells keyed by role
 (`cells.role_view`). Every verdict is computed from the cells (never typed) and comes with the
 numbers that decided it (named by the measured method). Statuses: "holds", "does not hold",
-"not run" (a cell or value it needs has no data).
+"not run" (a cell or value it needs has no data). A check with `interval: disjoint` also needs the
+bootstrap intervals of the mAPs it orders to be disjoint (`fastsegm.reporting.intervals`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from fastsegm.reporting.cells import VALUE_KEYS, Cell, ResultSet, Stat, nearest_point, stream_point
+from fastsegm.reporting.collect import METRIC_KEYS
+from fastsegm.reporting.intervals import INTERVAL_MODES, disjointness
 from fastsegm.reporting.published import load_yaml_resource
 
 HOLDS, FAILS, NOT_RUN = "holds", "does not hold", "not run"
@@ -128,6 +131,13 @@ def _validated(check: dict[str, Any], label: str) -> dict[str, Any]:
         raise ValueError(f"{label}: scale must be a number")
     if "tol" in check and not isinstance(check["tol"], (int, float)):
         raise ValueError(f"{label}: tol must be a number (points)")
+    if "interval" in check:
+        values = ([check[side]["value"] for side in ("left", "right")] if kind in ("compare", "within")
+                  else [check["value"]])
+        if check["interval"] not in INTERVAL_MODES or kind == "within" or any(v not in METRIC_KEYS for v in values):
+            raise ValueError(f"{label}: interval must be one of {list(INTERVAL_MODES)}, on a compare, highest or "
+                             f"stream check of mAPs ({list(METRIC_KEYS)}); got interval {check['interval']!r} on "
+                             f"a {kind} check of {values}")
     return check
 
 
@@ -201,7 +211,20 @@ def _compare(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: M
     result = f" = {bound:.2f}" if scale != 1 or shift else ""
     numbers = (f"{_describe(lcell, left['value'])} {op} {scale_text}{_describe(rcell, right['value'])}"
                f"{shift_text}{result}{ratio}")
+    if check.get("interval"):
+        higher = (lcell, left["value"], rcell, right["value"])
+        pair = higher if op in (">", ">=") else higher[2:] + higher[:2]
+        status, numbers = _with_intervals(status, numbers, [pair])
     return CheckResult(desc, status, numbers)
+
+
+def _with_intervals(status: str, numbers: str, pairs: list[tuple[Cell, str, Cell, str]]) -> tuple[str, str]:
+    """A check's status and numbers once its intervals are asked to be disjoint: a check that holds
+    on the means does not hold when a pair's intervals overlap."""
+    overlap, text = disjointness(pairs)
+    if status == HOLDS and overlap:
+        return FAILS, f"{numbers}; {text}: the difference is within the test-set sampling error"
+    return status, f"{numbers}; {text}"
 
 
 def _within(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Mapping[str, Any]) -> CheckResult:
@@ -233,6 +256,8 @@ def _highest(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: M
     numbers = f"{_describe(cell, key)} {op} best other {_describe(best, key)}"
     if absent:
         numbers += f" (no data: {', '.join(absent)})"
+    if check.get("interval"):
+        status, numbers = _with_intervals(status, numbers, [(cell, key, other, key) for other in present])
     return CheckResult(desc, status, numbers)
 
 
@@ -243,12 +268,13 @@ def _stream(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Ma
     if point is None or point.stat(key).mean is None or point.stat("after_acquisition_s").mean is None:
         return CheckResult(desc, NOT_RUN, f"no {check['cell']} run at n_B = {n_B} with {key} and timings")
     t = point.stat("after_acquisition_s").mean
-    parts, failed, absent = [], False, []
+    parts, failed, absent, nearest = [], False, [], []
     for baseline in check["baselines"]:
         near = nearest_point(results.curves.get(dataset, {}).get(baseline, []), t, key)
         if near is None:
             absent.append(baseline)
             continue
+        nearest.append(near)
         ok = OPERATORS[op](point.stat(key).mean, near.stat(key).mean)
         failed |= not ok
         budget = near.config.get("budget_s")
@@ -261,7 +287,10 @@ def _stream(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Ma
                f"{op} " + "; ".join(parts))
     if absent:
         numbers += f" (no curve: {', '.join(absent)})"
-    return CheckResult(desc, FAILS if failed else HOLDS, numbers)
+    status = FAILS if failed else HOLDS
+    if check.get("interval"):
+        status, numbers = _with_intervals(status, numbers, [(point, key, near, key) for near in nearest])
+    return CheckResult(desc, status, numbers)
 
 
 _CHECKERS = {"compare": _compare, "within": _within, "highest": _highest, "stream": _stream}

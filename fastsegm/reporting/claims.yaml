@@ -16,6 +16,11 @@
 #   stream:  at the time after acquisition of `cell` run with n_B = `n_B`, cell.value OP the value of each
 #            baseline's trade-off point nearest in time (baselines without a curve are skipped; one needed)
 #   for_each: repeat the check with {method} replaced by each name.
+#   interval: disjoint (compare / highest / stream checks of mAPs): the check that one mAP is higher (or
+#            lower) than another also needs their bootstrap 95 % intervals over test images not to overlap
+#            (the higher one's low bound above the other's high bound); without intervals in the files it
+#            is decided on the means alone. Checks that two numbers are close ("within", ">= ... - tol")
+#            keep their tolerance: overlapping intervals cannot show that two mAPs are equal.
 # A claim holds when all its checks hold, does not hold when one fails, and is "not run" otherwise.
 
 tolerance:
@@ -31,12 +36,12 @@ claims:
   - id: "2"
     text: "Mask R-CNN (full) has the highest segm50 of all methods, and its train time is >= 2x Ours'."
     checks:
-      - {kind: highest, cell: full, value: mAP50_segm, op: ">", among: [ours, ours_serial, oos, output_layers, store_features]}
+      - {kind: highest, cell: full, value: mAP50_segm, op: ">", among: [ours, ours_serial, oos, output_layers, store_features], interval: disjoint}
       - {kind: compare, left: {cell: full, value: train_time_s}, op: ">=", right: {cell: ours, value: train_time_s}, scale: 2}
   - id: "3"
     text: "Ours' segm50 >= O-OS' segm50 + tol, with train time <= 1.5x O-OS'."
     checks:
-      - {kind: compare, left: {cell: ours, value: mAP50_segm}, op: ">=", right: {cell: oos, value: mAP50_segm}, offset: tol}
+      - {kind: compare, left: {cell: ours, value: mAP50_segm}, op: ">=", right: {cell: oos, value: mAP50_segm}, offset: tol, interval: disjoint}
       - {kind: compare, left: {cell: ours, value: train_time_s}, op: "<=", right: {cell: oos, value: train_time_s}, scale: 1.5}
   - id: "4"
     text: "Ours Serial's segm50 >= Ours' segm50 - tol, and Serial's train time > Ours'."
@@ -46,11 +51,11 @@ claims:
   - id: "5"
     text: "At Ours' time after acquisition with n_B = 2, Ours' segm50 exceeds every baseline's segm50 at the nearest budget."
     checks:
-      - {kind: stream, cell: ours, n_B: 2, value: mAP50_segm, op: ">", baselines: [full, output_layers, store_features]}
+      - {kind: stream, cell: ours, n_B: 2, value: mAP50_segm, op: ">", baselines: [full, output_layers, store_features], interval: disjoint}
   - id: "6"
     text: "Trained one epoch without shuffling, each baseline loses >= 10 points segm50 against shuffled, while Ours without the Stage-2 shuffle stays within tol of Ours."
     checks:
-      - {kind: compare, for_each: [full, output_layers], left: {cell: "{method}@no_shuffle", value: mAP50_segm}, op: "<=", right: {cell: "{method}@one_epoch", value: mAP50_segm}, offset: -10}
+      - {kind: compare, for_each: [full, output_layers], left: {cell: "{method}@no_shuffle", value: mAP50_segm}, op: "<=", right: {cell: "{method}@one_epoch", value: mAP50_segm}, offset: -10, interval: disjoint}
       - {kind: within, left: {cell: ours@no_shuffle, value: mAP50_segm}, right: {cell: ours, value: mAP50_segm}}
   - id: "7"
     text: "Incremental training after all objects is within tol of batch training on the same data."

@@ -24,6 +24,9 @@ from fastsegm.timing import read_timing_csv
 log = logging.getLogger(__name__)
 
 METRIC_KEYS = ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm")
+#: How far past 100 a percentage may lie: the authors' AP convention adds p / 11 eleven times, and a
+#: perfect class then scores 100 * (1 + 2**-52) (docs/evaluation.md).
+PERCENT_SLACK = 1e-9
 #: JSON files larger than this are predictions or ground truth, never metrics: not even opened.
 MAX_JSON_BYTES = 64 * 2**20
 
@@ -119,9 +122,13 @@ def _as_bool(value: Any, where: str) -> bool | None:
 def load_metrics_file(path: str | Path, data: Any = None) -> dict[str, Any] | None:
     """The typed record of a metrics file, or None if the JSON is not a metrics file.
 
-    Takes the path and optionally its already-parsed JSON. Returns {"meta": {...}, mAP keys, "path"}.
-    Raises ValueError for a metrics file with a bad meta or a missing / non-numeric / out-of-range mAP.
+    Takes the path and optionally its already-parsed JSON. Returns {"meta": {...}, mAP keys, "path",
+    the optional fields of `fastsegm.reporting.scoring` (intervals, COCO cross-check, `evaluation`)}.
+    Raises ValueError for a metrics file with a bad meta, a missing / non-numeric / out-of-range
+    mAP, or a malformed optional field.
     """
+    from fastsegm.reporting.scoring import from_metrics_json   # scoring builds on this module
+
     path = Path(path)
     if data is None:
         data = _read_json(path)
@@ -132,12 +139,13 @@ def load_metrics_file(path: str | Path, data: Any = None) -> dict[str, Any] | No
         if key not in data:
             raise ValueError(f"{path}: metrics file lacks {key!r}; expected all of {list(METRIC_KEYS)}")
         record[key] = checked_percent(data[key], f"{path}: {key}")
+    record.update(from_metrics_json(data, str(path)))
     return record
 
 
 def checked_percent(value: Any, where: str) -> float:
-    """An mAP as a float; ValueError naming `where` unless a finite number in [0, 100] (a CSV
-    cell's text is parsed first)."""
+    """An mAP as a float; ValueError naming `where` unless a finite number in [0, 100] (up to
+    PERCENT_SLACK above; a CSV cell's text is parsed first)."""
     if isinstance(value, str):
         try:
             value = float(value)
@@ -145,7 +153,7 @@ def checked_percent(value: Any, where: str) -> float:
             raise ValueError(f"{where} = {value!r}: expected a finite number (percent)") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ValueError(f"{where} = {value!r}: expected a finite number (percent)")
-    if not 0.0 <= value <= 100.0:
+    if not 0.0 <= value <= 100.0 + PERCENT_SLACK:
         raise ValueError(f"{where} = {value!r}: expected a percentage in [0, 100]")
     return float(value)
 

@@ -25,6 +25,7 @@ from fastsegm.reporting.methods import PAPER_HEAD, MethodTable
 from fastsegm.reporting.published import load_published, paper_dataset, paper_label, published_results
 from fastsegm.reporting.render import Table, to_csv, to_markdown, write_table
 from fastsegm.reporting.runs import Run, join_runs
+from fastsegm.reporting.scoring import conventions_text
 from fastsegm.reporting.tables import paper_tables, stream_table
 from fastsegm.reporting.timings import after_acquisition_table, extraction_fps_table, phase_table
 from fastsegm.reporting.tuning import tuning_tables
@@ -147,6 +148,9 @@ def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
              f"The paper's claims, decided from this run's numbers with the checks of `{spec['where']}`, "
              f"each on the methods that play the paper's ones (protocols with the {PAPER_HEAD} head, the baselines); "
              f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}). "
+             "A check that one method's mAP is higher (or lower) than another's also needs their bootstrap 95 % "
+             "intervals over test images to be disjoint, where the files carry intervals (docs/evaluation.md); "
+             "the numbers say which way each was decided. "
              "The last column gives the verdict of the same checks on the paper's numbers of the real counterpart.", ""]
     for claim in spec["claims"]:
         lines.append(f"- **Claim {claim['id']}.** {claim['text']}")
@@ -220,7 +224,8 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
               "is a phase shared by the trial's runs, e.g. one extraction for the whole n_B sweep). The benchmark "
               "configuration of a method is its run without a time budget; in an n_B sweep, the methods file's "
               "`benchmark_n_B` for the dataset, else the paper's n_B when it was run, else the largest.",
-              "- std: population std (ddof = 0) over trials, in every table.", ""]
+              "- std: population std (ddof = 0) over trials, in every table."]
+    lines += conventions_text(report.collected.metrics) + [""]
 
     lines += ["## Tables", ""]
     for table in report.tables:

@@ -17,6 +17,7 @@ from collections import defaultdict
 from typing import Any, Iterable
 
 from fastsegm.reporting.collect import METRIC_KEYS
+from fastsegm.reporting.scoring import EXTRA_KEYS
 
 #: Phases that run while the images are acquired, so the stream setting does not wait for them.
 ACQUISITION_PHASES = ("extraction", "store_features")
@@ -28,7 +29,8 @@ SHARED_FIELDS = ("head", "seed", "n_B", "budget_s", "shuffle")
 class Run:
     """A metrics file and its timings.
 
-    meta: the RunMeta fields; metrics: the four mAPs (percent); phases: seconds per phase;
+    meta: the RunMeta fields; metrics: the four mAPs (percent) and the optional numbers of
+    `fastsegm.reporting.scoring.EXTRA_KEYS` (None where the file has none); phases: seconds per phase;
     phase_images: images per phase where the timer recorded them; train_time_s and
     after_acquisition_s are None when no timing row matched.
     """
@@ -121,6 +123,7 @@ def join_runs(metrics: list[dict[str, Any]], timings: list[dict[str, Any]]) -> l
                 best[row["phase"]] = (score, row)
         phases = {phase: row["seconds"] for phase, (_, row) in best.items()}
         images = {phase: row["n_images"] for phase, (_, row) in best.items() if row["n_images"]}
-        runs.append(Run(meta=dict(meta), metrics={k: record[k] for k in METRIC_KEYS},
+        values = {k: record[k] for k in METRIC_KEYS} | {k: record.get(k) for k in EXTRA_KEYS}
+        runs.append(Run(meta=dict(meta), metrics=values,
                         path=record["path"], phases=phases, phase_images=images))
     return runs

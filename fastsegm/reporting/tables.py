@@ -1,10 +1,12 @@
 """The paper's tables (Tab. I-VI, App. C), a table of all methods and the stream setting, per dataset.
 
-Each measured row (mean ± population std over trials, with the trial count) is followed by the
-paper's row for the method's role (see `fastsegm.reporting.methods`) on the dataset's real
-counterpart; a method without a role (another head) has no paper row. Labels and order come from
-the methods file. Rows without data show "—"; missing trials are flagged in the Trials column and
-in the notes, never averaged away silently.
+Each measured row (mean ± population std over trials, with the trial count, and the bootstrap
+interval over test images where the metrics files carry one) is followed by the paper's row for
+the method's role (see `fastsegm.reporting.methods`) on the dataset's real counterpart; a method
+without a role (another head) has no paper row. The all-methods tables also print the pycocotools
+cross-check beside the VOC07 columns. Labels and order come from the methods file. Rows without
+data show "—"; missing trials are flagged in the Trials column and in the notes, never averaged
+away silently.
 """
 
 from __future__ import annotations
@@ -14,14 +16,23 @@ from typing import Any, Mapping
 from fastsegm.reporting.cells import Cell, ResultSet, Stat, nearest_point, stream_point
 from fastsegm.reporting.collect import METRIC_KEYS
 from fastsegm.reporting.durations import format_hms
+from fastsegm.reporting.intervals import interval_of
 from fastsegm.reporting.methods import MAIN_ROLE, MethodTable
 from fastsegm.reporting.published import paper_dataset, paper_label
 from fastsegm.reporting.render import Table
+from fastsegm.reporting.scoring import CI_KEYS, COCO_KEYS
 
 METRIC_HEADERS = {"mAP50_bbox": "mAP50 bbox (%)", "mAP50_segm": "mAP50 segm (%)",
                   "mAP70_bbox": "mAP70 bbox (%)", "mAP70_segm": "mAP70 segm (%)"}
+COCO_HEADERS = {key: f"COCO {key[5:].replace('_', ' ')} (%)" for key in COCO_KEYS}
 COLUMNS = ["Method", "Source", "Trials", *METRIC_HEADERS.values(), "Train Time", "Train Time (s)"]
+#: The all-methods tables: the COCO cross-check beside the VOC07 columns.
+ALL_COLUMNS = COLUMNS[:7] + list(COCO_HEADERS.values()) + COLUMNS[7:]
 STD_NOTE = "Mean ± population std (ddof = 0) over n trials."
+CI_NOTE = ("[low, high]: percentile bootstrap 95 % interval over test images, the mean of the trials' bounds "
+           "(docs/evaluation.md).")
+COCO_NOTE = ("COCO APs: pycocotools' AP at IoU 0.5 / 0.7 of the same predictions (101 recall points, continuous "
+             "boxes), a cross-check of the VOC07 columns; '—' where the files were scored with --no-coco.")
 
 
 def format_stat(stat: Stat, digits: int = 2) -> str:
@@ -33,17 +44,30 @@ def format_stat(stat: Stat, digits: int = 2) -> str:
     return f"{stat.mean:.{digits}f}{spread} (n={stat.n})"
 
 
+def format_metric(cell: Cell, key: str, digits: int = 2) -> str:
+    """"83.06 ± 0.92 (n=3) [81.10, 84.95]": `format_stat` and the bootstrap interval when known."""
+    text = format_stat(cell.stat(key), digits)
+    bounds = interval_of(cell, key)
+    return text if bounds is None or text == "—" else f"{text} [{bounds[0]:.{digits}f}, {bounds[1]:.{digits}f}]"
+
+
+def _has_interval(cells: list[Cell | None]) -> bool:
+    return any(c is not None and interval_of(c, k) is not None for c in cells for k in METRIC_KEYS)
+
+
 def _record(table: str, dataset: str, name: str, label: str, source: str, cell: Cell | None) -> dict[str, Any]:
     record: dict[str, Any] = {"table": table, "dataset": dataset, "row": name, "label": label,
                               "source": source}
     record["trials"] = cell.n if cell else 0
     record["n_expected"] = cell.n_expected if cell else None
     record["missing_trials"] = " ".join(map(str, cell.missing_trials)) if cell else ""
-    for key in METRIC_KEYS + ("train_time_s", "after_acquisition_s"):
+    for key in METRIC_KEYS + COCO_KEYS + ("train_time_s", "after_acquisition_s"):
         stat = cell.stat(key) if cell else Stat(None, None, 0)
         record[f"{key}_mean"] = stat.mean
         record[f"{key}_std"] = stat.std
         record[f"{key}_n"] = stat.n
+    for key in CI_KEYS:
+        record[f"{key}_mean"] = cell.stat(key).mean if cell else None
     record["train_time_hms"] = format_hms(record["train_time_s_mean"]) if cell else "—"
     for field in ("n_B", "budget_s", "shuffle"):
         record[field] = cell.config.get(field) if cell else None
@@ -51,28 +75,36 @@ def _record(table: str, dataset: str, name: str, label: str, source: str, cell: 
     return record
 
 
-def _display(label: str, source: str, cell: Cell | None) -> list[str]:
+def _display(label: str, source: str, cell: Cell | None, coco: bool = False) -> list[str]:
     if cell is None:
-        return [label, source, *(["—"] * 7)]
+        return [label, source, *(["—"] * (11 if coco else 7))]
     time = cell.stat("train_time_s")
-    return [label, source, cell.trials_label(),
-            *(format_stat(cell.stat(k)) for k in METRIC_KEYS), format_hms(time.mean), format_stat(time, 1)]
+    cross = [format_stat(cell.stat(k)) for k in COCO_KEYS] if coco else []
+    return [label, source, cell.trials_label(), *(format_metric(cell, k) for k in METRIC_KEYS), *cross,
+            format_hms(time.mean), format_stat(time, 1)]
 
 
 def rows_table(name: str, title: str, dataset: str, row_names: list[str], measured: ResultSet,
-               paper: ResultSet, published: Mapping[str, Any], methods: MethodTable) -> Table:
-    """A table of the measured cells `row_names` on `dataset`, each followed by its role's paper row."""
+               paper: ResultSet, published: Mapping[str, Any], methods: MethodTable, coco: bool = False) -> Table:
+    """A table of the measured cells `row_names` on `dataset`, each followed by its role's paper row.
+
+    coco: also print the pycocotools cross-check beside the VOC07 columns (the all-methods tables).
+    """
     real = paper_dataset(published, dataset)
     rows, records, bold, notes = [], [], set(), [STD_NOTE]
+    if _has_interval([measured.cell(dataset, row) for row in row_names]):
+        notes.append(CI_NOTE)
+    if coco:
+        notes.append(COCO_NOTE)
     for row in row_names:
         cell, label, role = measured.cell(dataset, row), methods.label(row), methods.role_cell(row)
         if role == MAIN_ROLE:
             bold.add(len(rows))
-        rows.append(_display(label, "this run", cell))
+        rows.append(_display(label, "this run", cell, coco))
         records.append(_record(name, dataset, row, label, "this run", cell))
         if real is not None and role is not None:
             paper_cell = paper.cell(real, role)
-            rows.append(_display(label, "paper", paper_cell))
+            rows.append(_display(label, "paper", paper_cell, coco))
             records.append(_record(name, real, role, label, "paper", paper_cell))
         if cell is not None and cell.missing_trials:
             notes.append(f"{label}: {cell.trials_label()}; its mean and std are over the trials present.")
@@ -81,7 +113,7 @@ def rows_table(name: str, title: str, dataset: str, row_names: list[str], measur
     if real is not None:
         notes.append(f"Paper rows: the paper's numbers on {paper_label(published, dataset)}; mean ± std over "
                      f"{published['trials']} runs on a {published['hardware']}; '—' where the paper has none.")
-    return Table(name, title, COLUMNS, rows, records, notes, bold)
+    return Table(name, title, ALL_COLUMNS if coco else COLUMNS, rows, records, notes, bold)
 
 
 def all_cells(measured: ResultSet, dataset: str, methods: MethodTable) -> list[str]:
@@ -111,7 +143,8 @@ def paper_tables(measured: ResultSet, paper: ResultSet, published: Mapping[str, 
                                      published, methods))
     for dataset in datasets:
         tables.append(rows_table(f"all_methods_{dataset}", f"All configurations of {dataset}", dataset,
-                                 all_cells(measured, dataset, methods), measured, paper, published, methods))
+                                 all_cells(measured, dataset, methods), measured, paper, published, methods,
+                                 coco=True))
     return tables
 
 
@@ -127,7 +160,7 @@ def _stream_row(label: str, source: str, cell: Cell | None) -> list[str]:
     else:
         point = f"n_B = {cell.config.get('n_B')}" if cell.config.get("n_B") is not None else "—"
     return [label, source, point, cell.trials_label(), format_stat(cell.stat("after_acquisition_s"), 1),
-            format_stat(cell.stat("mAP50_segm")), format_stat(cell.stat("mAP70_segm"))]
+            format_metric(cell, "mAP50_segm"), format_metric(cell, "mAP70_segm")]
 
 
 def stream_table(dataset: str, measured: ResultSet, paper: ResultSet, published: Mapping[str, Any],
@@ -139,12 +172,13 @@ def stream_table(dataset: str, measured: ResultSet, paper: ResultSet, published:
     real = paper_dataset(published, dataset)
     ours = methods.method_for(MAIN_ROLE)
     baselines = [m.name for m in methods.methods if m.kind == "baseline"]
-    rows, records = [], []
+    rows, records, points = [], [], []
     for source, results, ds, lookup in (("this run", measured, dataset, lambda n: n),
                                         ("paper", paper, real, methods.role_of)):
         if ds is None:
             continue
         point = stream_point(results, ds, lookup(ours), n_B)
+        points.append(point)
         rows.append(_stream_row(methods.label(ours), source, point))
         records.append({**_record(f"stream_{dataset}", ds, lookup(ours), methods.label(ours), source, point),
                         "point": rows[-1][2]})
@@ -152,11 +186,14 @@ def stream_table(dataset: str, measured: ResultSet, paper: ResultSet, published:
         for baseline in baselines:
             near = nearest_point(results.curves.get(ds, {}).get(lookup(baseline), []), t, "mAP50_segm") \
                 if t is not None else None
+            points.append(near)
             rows.append(_stream_row(methods.label(baseline), source, near))
             records.append({**_record(f"stream_{dataset}", ds, lookup(baseline), methods.label(baseline), source,
                                       near), "point": rows[-1][2]})
     notes = [STD_NOTE, f"{methods.label(ours)} at n_B = {n_B}; each baseline at the time budget whose time "
              "after acquisition is nearest it (extraction and stored-feature passes are absorbed in the acquisition)."]
+    if _has_interval(points):
+        notes.append(CI_NOTE)
     if real is not None:
         notes.append(f"Paper rows: the paper's numbers on {paper_label(published, dataset)}; read from its "
                      "text (~), no std.")

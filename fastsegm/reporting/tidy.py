@@ -4,11 +4,14 @@
 reads only its tables (`load_tables`). Torch-free.
 
 results.csv: one row per metrics file: the RunMeta fields, `model` (the metrics file's stem, which
-is the model's name), the four VOC07 mAPs, the pycocotools cross-check (`coco_AP50_bbox`, ...;
-empty where the file was scored with --no-coco: the columns are always there, so the table's
-schema does not depend on how it was scored), counts, and `train_time_s` / `after_acquisition_s`
-from the join rule of `fastsegm.reporting.runs`, for readers of the table; the report recomputes
-them from timings.csv with the same function.
+is the model's name), the four VOC07 mAPs, their bootstrap intervals (`mAP50_bbox_ci_low`,
+`mAP50_bbox_ci_high`, ...), the pycocotools cross-check (`coco_AP50_bbox`, ...), counts, how the
+file was scored (`box_convention`, `ap_convention`, `ci_resamples`, `ci_seed`, `ci_level`), and
+`train_time_s` / `after_acquisition_s` from the join rule of `fastsegm.reporting.runs`, for readers
+of the table; the report recomputes them from timings.csv with the same function. Optional values
+are empty where the file has none (scored with --no-coco or --bootstrap 0, or written before they
+existed): the columns are always there, so the table's schema does not depend on how it was
+scored. The columns are listed in docs/workflow.md.
 per_class.csv: long, one row per (metrics file, class): the same key columns, then class,
 category_id, num_gt, num_detections and the class's four APs. Long rather than a JSON column of
 results.csv, because the classes differ between datasets and a long table filters and plots as is.
@@ -28,14 +31,15 @@ from fastsegm.provenance import RunMeta
 from fastsegm.reporting.collect import (METRIC_KEYS, Collected, checked_percent, load_metrics_file,
                                         load_timing_file, select_run, typed_meta)
 from fastsegm.reporting.runs import check_unique_timing_rows, join_runs
+from fastsegm.reporting.scoring import CI_KEYS, COCO_KEYS, EVALUATION_FIELDS, EXTRA_KEYS, from_results_row
 from fastsegm.timing import write_timing_csv
 
 #: The per-class and cross-check AP keys of a metrics file (mAP50_bbox -> AP50_bbox).
 AP_KEYS = tuple(key[1:] for key in METRIC_KEYS)
-COCO_COLUMNS = tuple(f"coco_{key}" for key in AP_KEYS)
-COUNT_COLUMNS = ("num_images", "num_gt", "num_detections", "box_convention")
-RESULT_COLUMNS = (RunMeta.FIELDS + ("model",) + METRIC_KEYS + COCO_COLUMNS + COUNT_COLUMNS
-                  + ("train_time_s", "after_acquisition_s", "metrics_file"))
+COCO_COLUMNS = COCO_KEYS
+COUNT_COLUMNS = ("num_images", "num_gt", "num_detections")
+RESULT_COLUMNS = (RunMeta.FIELDS + ("model",) + METRIC_KEYS + CI_KEYS + COCO_COLUMNS + COUNT_COLUMNS
+                  + EVALUATION_FIELDS + ("train_time_s", "after_acquisition_s", "metrics_file"))
 PER_CLASS_COLUMNS = RunMeta.FIELDS + ("model", "class", "category_id", "num_gt", "num_detections") + AP_KEYS
 #: Columns results.csv may lack: added to RunMeta after the first tables (read as null).
 OPTIONAL_COLUMNS = ("head",)
@@ -68,15 +72,6 @@ def _optional_number(value: Any, where: str) -> float | None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{where} = {value!r}: expected a number or null")
     return float(value)
-
-
-def _coco_cells(data: dict[str, Any], path: Path) -> dict[str, Any]:
-    coco = data.get("coco")
-    if coco is None:
-        return {}
-    if not isinstance(coco, dict):
-        raise ValueError(f"{path}: coco = {coco!r}: expected an object of APs or null")
-    return {f"coco_{k}": _optional_number(coco.get(k), f"{path}: coco.{k}") for k in AP_KEYS}
 
 
 def _per_class_rows(data: dict[str, Any], path: Path, keys: dict[str, Any]) -> list[dict[str, Any]]:
@@ -117,7 +112,7 @@ def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[
         path = Path(name)
         record, data = _read_metrics(path)
         keys = {**record["meta"], "model": path.stem}
-        extra = {**_coco_cells(data, path), "metrics_file": str(path),
+        extra = {**{k: record[k] for k in EXTRA_KEYS}, **record["evaluation"], "metrics_file": str(path),
                  **{k: data.get(k) for k in COUNT_COLUMNS}}
         records.append((record, keys, extra))
         per_class += _per_class_rows(data, path, keys)
@@ -143,11 +138,12 @@ def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[
 
 
 def read_results_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
-    """The rows of a results.csv as metrics records ({"meta", the four mAPs, "model", "path"}).
+    """The rows of a results.csv as metrics records ({"meta", the four mAPs, "model", "path", the
+    optional fields of `fastsegm.reporting.scoring`}).
 
-    `path` of a record is "FILE:LINE (model)", so later errors name the row. Raises
-    FileNotFoundError for a missing file, ValueError naming the file (and line) for a missing
-    column, a bad cell, or a table with no row.
+    `path` of a record is "FILE:LINE (model)", so later errors name the row. A table written before
+    the optional columns existed reads them as empty. Raises FileNotFoundError for a missing file,
+    ValueError naming the file (and line) for a missing column, a bad cell, or a table with no row.
     """
     path = Path(path)
     if not path.is_file():
@@ -166,6 +162,7 @@ def read_results_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
                       "model": row["model"], "path": f"{where} ({row['model']})"}
             for key in METRIC_KEYS:
                 record[key] = checked_percent(row[key], f"{where}: {key}")
+            record.update(from_results_row(row, where))
             records.append(record)
     if not records:
         raise ValueError(f"{path}: the results table has no row")

@@ -2,6 +2,7 @@
 
 import pytest
 
+from fastsegm.reporting.cells import Stat
 from fastsegm.reporting.claims import FAILS, HOLDS, NOT_RUN, evaluate_claims, load_claims_spec
 from fastsegm.reporting.published import load_published, published_results
 from reporting_fakes import cell, resultset
@@ -167,3 +168,67 @@ def test_for_each_expands_and_a_custom_tolerance_applies(tmp_path):
     results = resultset([_seg("ours", 80.0, std=9.0), _seg("a", 76.0), _seg("b", 74.0)])
     (claim,) = evaluate_claims(results, spec, ["ycbv"])
     assert [c.status for c in claim.checks] == [HOLDS, FAILS]
+
+
+# --- checks marked `interval: disjoint` ---------------------------------------------------------
+
+def _ci(name, segm, low, high, time=None, **kw):
+    """A cell with mAP50_segm and its bootstrap interval (None bounds: no interval)."""
+    values = {"mAP50_segm": segm}
+    if low is not None:
+        values.update(mAP50_segm_ci_low=low, mAP50_segm_ci_high=high)
+    if time is not None:
+        values["train_time_s"] = time
+    return cell(name, std=0.5, **values, **kw)
+
+
+@pytest.mark.parametrize("oos_interval, status, says", [
+    ((70.0, 74.0), HOLDS, "intervals ours [77.00, 83.00] above oos [70.00, 74.00]"),
+    ((72.0, 78.0), FAILS, "within the test-set sampling error"),
+    ((None, None), HOLDS, "no bootstrap interval for oos: decided on the means"),
+])
+def test_claim_3_needs_disjoint_intervals_where_there_are_some(oos_interval, status, says):
+    results = resultset([_ci("ours", 80.0, 77.0, 83.0, 100.0), _ci("oos", 75.0, *oos_interval, 90.0)])
+    claim = _claim(results, "3")
+    assert claim.status == status and claim.checks[0].status == status and says in claim.numbers
+
+
+def test_claim_2_highest_needs_its_interval_above_every_other():
+    cells = [_ci("full", 90.0, 87.0, 93.0, 1000.0), _ci("ours", 83.0, 80.0, 86.0, 100.0),
+             _ci("oos", 75.0, 60.0, 88.0)]   # lower mean, but a wide interval reaching into full's
+    claim = _claim(resultset(cells), "2")
+    assert claim.checks[0].status == FAILS and "overlap oos [60.00, 88.00]" in claim.checks[0].numbers
+    cells[2] = _ci("oos", 75.0, 70.0, 80.0)
+    assert _claim(resultset(cells), "2").status == HOLDS
+
+
+def _set_interval(target, low, high):
+    target.values.update(mAP50_segm_ci_low=Stat(low, 0.0, 3), mAP50_segm_ci_high=Stat(high, 0.0, 3))
+
+
+def test_claim_5_stream_needs_disjoint_intervals_with_each_nearest_baseline():
+    results = _stream_results(50.0)
+    _set_interval(results.curves["ycbv"]["ours"][0], 76.0, 84.0)
+    _set_interval(results.curves["ycbv"]["full"][0], 45.0, 77.0)
+    claim = _claim(results, "5")
+    assert claim.status == FAILS and "overlap full" in claim.numbers
+    assert "no bootstrap interval for output_layers" in claim.numbers
+
+
+def test_claim_6_drop_needs_disjoint_intervals():
+    results = _shuffle_results(40.0, 12.0, 0.5)
+    _set_interval(results.cells["ycbv"]["output_layers@one_epoch"], 70.0, 90.0)
+    _set_interval(results.cells["ycbv"]["output_layers@no_shuffle"], 60.0, 75.0)
+    claim = _claim(results, "6")
+    assert claim.checks[1].status == FAILS and "within the test-set sampling error" in claim.checks[1].numbers
+    assert claim.checks[0].status == HOLDS and claim.checks[2].status == HOLDS
+
+
+@pytest.mark.parametrize("check", [
+    "{kind: within, left: {cell: a, value: mAP50_segm}, right: {cell: b, value: mAP50_segm}, interval: disjoint}",
+    "{kind: compare, left: {cell: a, value: mAP50_segm}, right: {cell: b, value: mAP50_segm}, interval: overlap}",
+    "{kind: compare, left: {cell: a, value: train_time_s}, right: {cell: b, value: train_time_s}, interval: disjoint}",
+])
+def test_interval_key_only_on_ordering_checks_of_maps(tmp_path, check):
+    with pytest.raises(ValueError, match="interval must be one of \\['disjoint'\\], on a compare, highest or stream"):
+        load_claims_spec(_spec_file(tmp_path, check))

@@ -58,6 +58,8 @@ def test_report_md_has_every_section_table_figure_and_flag(paper_report):
     for section in SECTIONS:
         assert section in text, section
     assert "SPEC.md" not in text
+    assert "- scoring (docs/evaluation.md): PASCAL VOC 2007 11-point mAP; AP convention not recorded" in text
+    assert "COCO cross-check: pycocotools' AP at IoU 0.5 / 0.7" in text
     for table in report.tables:
         assert f"(tables/{table.name}.csv)" in text and (root / "out" / "tables" / f"{table.name}.tex").exists()
     names = {t.name for t in report.tables}

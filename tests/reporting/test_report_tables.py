@@ -166,3 +166,40 @@ def test_row_labels_come_from_the_methods_file(methods):
     assert methods.label("ours@random_init") == "Ours (randomly initialised network)"
     assert methods.label("ours@other") == "Ours (other)"
     assert methods.label("mine") == "mine"
+
+
+def test_all_methods_table_prints_the_coco_crosscheck_and_every_table_the_intervals(tmp_path, methods):
+    import json
+
+    base = RunMeta(run="t", dataset="synth_ycbv", seed=0, shuffle=True)
+    for trial in range(2):
+        meta = base.replace(method="ours", trial=trial, n_B=10)
+        path = metrics_file(tmp_path, meta, {"mAP50_segm": 80.0 + trial})
+        data = json.loads(path.read_text())
+        data.update(coco={"AP50_bbox": 70.0 + trial, "AP50_segm": 71.0, "AP70_bbox": 60.0, "AP70_segm": 50.0},
+                    ap_convention="devkit", box_convention="continuous",
+                    bootstrap={"resamples": 1000, "seed": 0, "level": 0.95,
+                               "intervals": {"mAP50_bbox": [75.0, 85.0], "mAP50_segm": [76.0 + trial, 84.0 + trial],
+                                             "mAP70_bbox": [70.0, 90.0], "mAP70_segm": [70.0, 90.0]}})
+        path.write_text(json.dumps(data))
+    meta = base.replace(method="full", trial=0)
+    metrics_file(tmp_path, meta, {"mAP50_segm": 90.0})   # scored with --no-coco --bootstrap 0
+    got = collect(tmp_path)
+    results = build_results(join_runs(got.metrics, got.timings), 2, "test", baselines={"full"})
+    tables = paper_tables(results, PAPER, PUBLISHED, methods)
+    every = _table(tables, "all_methods_synth_ycbv")
+    assert every.columns[7:11] == ["COCO AP50 bbox (%)", "COCO AP50 segm (%)", "COCO AP70 bbox (%)",
+                                   "COCO AP70 segm (%)"]
+    ours = next(r for r, rec in zip(every.rows, every.records) if rec["row"] == "ours" and rec["source"] == "this run")
+    assert ours[4] == "80.50 ± 0.50 (n=2) [76.50, 84.50]" and ours[7] == "70.50 ± 0.50 (n=2)"
+    record = next(rec for rec in every.records if rec["row"] == "ours" and rec["source"] == "this run")
+    assert record["mAP50_segm_ci_low_mean"] == 76.5 and record["coco_AP50_bbox_mean"] == 70.5
+    full = next(r for r, rec in zip(every.rows, every.records) if rec["row"] == "full" and rec["source"] == "this run")
+    assert full[4] == "90.00 ± 0.00 (n=1)" and full[7] == "—"
+    paper_row = next(r for r, rec in zip(every.rows, every.records) if rec["source"] == "paper")
+    assert len(paper_row) == len(every.columns) and paper_row[7] == "—"
+    assert any("bootstrap 95 % interval" in n for n in every.notes) and any("pycocotools" in n for n in every.notes)
+    tab1 = _table(tables, "tab1_benchmark_synth_ycbv")
+    assert len(tab1.columns) == 9 and "[76.50, 84.50]" in next(r[4] for r in tab1.rows if r[0] == "Ours")
+    check_markdown(to_markdown(every))
+    check_latex(to_latex(every))

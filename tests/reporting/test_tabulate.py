@@ -31,7 +31,12 @@ def folder(tmp_path):
                                "drill": {"category_id": 3, "num_gt": 2, "num_detections": 0, "AP50_bbox": 0.0,
                                          "AP50_segm": 0.0, "AP70_bbox": 0.0, "AP70_segm": 0.0}},
                     coco={"AP50_bbox": 41.0, "AP50_segm": 42.0, "AP70_bbox": 43.0, "AP70_segm": 44.0} if n_B == 2
-                    else None, num_images=5, num_gt=6, num_detections=6, box_convention="continuous")
+                    else None, num_images=5, num_gt=6, num_detections=6, box_convention="continuous",
+                    ap_convention="devkit",
+                    bootstrap={"resamples": 1000, "seed": 0, "level": 0.95,
+                               "intervals": {"mAP50_bbox": [30.0, 60.0], "mAP50_segm": [35.5, 44.5],
+                                             "mAP70_bbox": [20.0, 30.0], "mAP70_segm": None}}
+                    if n_B == 2 else None)
         path.write_text(json.dumps(data))
     rows = [timing_row(META, "extraction", 10.0, 5, "cpu")]
     rows += [timing_row(META.replace(n_B=n_B), "rpn", float(n_B), None, "cpu") for n_B in (2, 5)]
@@ -67,6 +72,11 @@ def test_tables_hold_every_model_class_and_timing_row(folder, tmp_path, capsys):
     assert float(first["train_time_s"]) == 12.0 and float(first["after_acquisition_s"]) == 2.0
     assert float(second["train_time_s"]) == 15.0
     assert first["num_images"] == "5" and first["metrics_file"].endswith("model_nB2.json")
+    # How each file was scored, and the bootstrap intervals (empty where scored with --bootstrap 0).
+    assert (first["ap_convention"], first["box_convention"], first["ci_resamples"], first["ci_seed"],
+            first["ci_level"]) == ("devkit", "continuous", "1000", "0", "0.95")
+    assert (first["mAP50_segm_ci_low"], first["mAP50_segm_ci_high"]) == ("35.5", "44.5")
+    assert first["mAP70_segm_ci_low"] == "" and second["mAP50_segm_ci_low"] == "" and second["ci_resamples"] == ""
     header, per_class = _csv(out / "per_class.csv")
     assert tuple(header) == PER_CLASS_COLUMNS and len(per_class) == 4
     mug = next(r for r in per_class if r["model"] == "model_nB5" and r["class"] == "mug")
@@ -78,6 +88,10 @@ def test_tables_hold_every_model_class_and_timing_row(folder, tmp_path, capsys):
     (record, _) = read_results_csv(out / "results.csv")
     assert record["meta"] == META.replace(n_B=2).to_dict() and record["mAP50_segm"] == 40.0
     assert record["path"].endswith("results.csv:2 (model_nB2)")
+    assert (record["mAP50_segm_ci_low"], record["mAP50_segm_ci_high"], record["coco_AP70_segm"]) == (35.5, 44.5, 44.0)
+    assert record["evaluation"] == {"ap_convention": "devkit", "box_convention": "continuous", "ci_resamples": 1000,
+                                    "ci_seed": 0, "ci_level": 0.95}
+    assert read_results_csv(out / "results.csv")[1]["mAP50_segm_ci_low"] is None
     typed = read_timings_csv(out / "timings.csv")
     assert typed[0]["seconds"] == 10.0 and typed[0]["n_B"] is None and typed[0]["shuffle"] is True
 
@@ -106,6 +120,25 @@ def _break(folder, how):
         data["per_class"]["mug"]["AP50_bbox"] = "high"
         metrics.write_text(json.dumps(data))
         return str(metrics), "per_class.mug.AP50_bbox = 'high'"
+    if how in ("bad interval", "bad bootstrap", "bad convention", "lone bound", "bad level"):
+        data = json.loads(metrics.read_text())
+        where = {"bad interval": ("bootstrap.intervals.mAP50_segm", "has its low bound above its high bound"),
+                 "bad bootstrap": ("bootstrap", "expected an object with 'intervals' or null"),
+                 "bad convention": ("ap_convention = 'rational'", r"expected one of \['devkit', 'exact', 'authors'\]"),
+                 "lone bound": ("bootstrap.intervals.mAP50_bbox", r"expected \[low, high\] \(percent\) or null"),
+                 "bad level": ("bootstrap.level = 95", "expected a coverage between 0 and 1")}[how]
+        if how == "bad interval":
+            data["bootstrap"]["intervals"]["mAP50_segm"] = [50.0, 40.0]
+        elif how == "bad bootstrap":
+            data["bootstrap"] = [1, 2]
+        elif how == "bad convention":
+            data["ap_convention"] = "rational"
+        elif how == "lone bound":
+            data["bootstrap"]["intervals"]["mAP50_bbox"] = [30.0]
+        else:
+            data["bootstrap"]["level"] = 95
+        metrics.write_text(json.dumps(data))
+        return f"{metrics}: {where[0]}", where[1]
     if how == "missing timing":
         (folder / "timing.csv").unlink()
         return str(folder / "timing.csv"), "does not exist"
@@ -124,7 +157,8 @@ def _break(folder, how):
     raise AssertionError(how)
 
 
-@pytest.mark.parametrize("how", ["missing metrics", "not metrics", "bad mAP", "bad per-class AP", "missing timing",
+@pytest.mark.parametrize("how", ["missing metrics", "not metrics", "bad mAP", "bad per-class AP", "bad interval",
+                                 "bad bootstrap", "bad convention", "lone bound", "bad level", "missing timing",
                                  "not timing", "repeated timing", "same meta"])
 def test_bad_input_is_named_and_nothing_is_written(folder, tmp_path, capsys, how):
     out = tmp_path / "out"
@@ -150,6 +184,26 @@ def test_results_table_reader_names_bad_rows(folder, tmp_path):
         writer.writeheader()
         writer.writerows(rows)
     assert read_results_csv(legacy)[0]["meta"]["head"] is None
+    # ... and one written before the intervals and conventions existed reads them as null.
+    older = tmp_path / "older.csv"
+    with open(older, "w", newline="") as handle:
+        kept = [h for h in header if "_ci_" not in h and h not in ("ap_convention", "ci_resamples", "ci_seed",
+                                                                   "ci_level", "box_convention")]
+        writer = csv.DictWriter(handle, kept, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    old = read_results_csv(older)[0]
+    assert old["mAP50_segm_ci_low"] is None and old["evaluation"]["ap_convention"] is None
+    assert old["coco_AP50_bbox"] == 41.0
+    for cell, message in (("35.5", "bad.csv:2: mAP50_segm_ci_low = 'wide'"),
+                          ("", r"bad.csv:2: mAP50_segm_ci_low/high: an interval needs both bounds")):
+        broken = [dict(rows[0], mAP50_segm_ci_low="wide" if cell else "")] + rows[1:]
+        with open(tmp_path / "bad.csv", "w", newline="") as handle:
+            writer = csv.DictWriter(handle, header)
+            writer.writeheader()
+            writer.writerows(broken)
+        with pytest.raises(ValueError, match=message):
+            read_results_csv(tmp_path / "bad.csv")
     (tmp_path / "bad.csv").write_text(text.replace(",40.0,", ",forty,", 1))
     with pytest.raises(ValueError, match=r"bad.csv:2: mAP50_bbox = 'forty'"):
         read_results_csv(tmp_path / "bad.csv")
