@@ -1,11 +1,11 @@
-"""Box IoU under the three pixel conventions the evaluation can use (SPEC.md s9).
+"""Box IoU under the three pixel conventions the evaluation can use (docs/evaluation.md).
 
 fastsegm holds boxes as continuous `[x1, y1, x2, y2]` (x2 = x + w of the COCO `[x, y, w, h]`; the
 tight box of a mask has x2 = last column + 1). The conventions differ only in how many pixels they
 add to x2 and y2 before the continuous formula: area = (x2 - x1) * (y2 - y1), intersection width
 = max(0, min(x2) - max(x1)), all in float64.
 
-- `continuous` (the default, SPEC.md's decision): nothing added; a box's width is w.
+- `continuous` (the default): nothing added; a box's width is w.
 - `voc`: +1 once, the PASCAL VOC devkit's `x2 - x1 + 1` (and chainercv's `bbox[:, 2:] += 1` before its
   continuous IoU), which read coordinates as integer pixel indices. Coordinates are not rounded.
 - `authors`: +1 twice, the authors' evaluator (a chainercv copy that adds 1 to x2 and y2, then

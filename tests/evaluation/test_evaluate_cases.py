@@ -1,4 +1,4 @@
-"""`evaluate` end to end on hand-built cases whose AP is known by hand (SPEC.md s9 rules)."""
+"""`evaluate` end to end on hand-built cases whose AP is known by hand (the rules of docs/evaluation.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The fast path against a slow, obvious implementation of SPEC.md s9, and the pycocotools check."""
+"""The fast path against a slow, obvious implementation of the VOC07 rules (docs/evaluation.md), and the pycocotools check."""
 
 from __future__ import annotations
 
@@ -94,8 +94,10 @@ def reference_map(gt, preds, kind, threshold, offset):
 
 @pytest.mark.parametrize("convention, offset", [("continuous", 0), ("voc", 1), ("authors", 2)])
 def test_fast_path_matches_the_reference(convention, offset):
+    # The reference decides recall >= k/10 in fractions: the exact convention (the devkit one is
+    # checked against a devkit-style evaluator in test_ap_conventions.py).
     gt, preds = random_case()
-    metrics = evaluate(gt, preds, box_convention=convention, coco=False, progress=False)
+    metrics = evaluate(gt, preds, box_convention=convention, ap_convention="exact", coco=False, progress=False)
     for kind in ("bbox", "segm"):
         for threshold, name in ((0.5, "50"), (0.7, "70")):
             expected = reference_map(gt, preds, kind, threshold, offset)
