@@ -45,7 +45,9 @@ class SplitValidator:
 
         if self._gt is None:
             self._gt = gt_document(self.dataset, progress=False)
-        metrics = evaluate(self._gt, self.predictions(model), coco=False, progress=False)
+        # Selection compares the mAPs only: no intervals (they cost about a third of the scoring).
+        metrics = evaluate(self._gt, self.predictions(model), coco=False, progress=False,
+                           bootstrap=0)
         return {key: float(metrics[key]) for key in METRIC_KEYS}
 
 

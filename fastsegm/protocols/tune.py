@@ -60,7 +60,9 @@ def _score(runner: Any, n_B: int, overrides: Mapping[str, Any], memo: dict, vali
                                 use_online_rpn=runner.protocol.test_proposals == "online")
     device = next(runner.model.parameters()).device
     records = predict_records(predictor, validation, device, batch_size, progress=False)
-    metrics = evaluate(ground_truth, records, coco=False, progress=False)
+    # Selection compares the mAPs only: no intervals (they cost about a third of the scoring).
+    metrics = evaluate(ground_truth, records, coco=False, progress=False,
+                       bootstrap=0)
     return {key: float(metrics[key]) for key in METRIC_KEYS}
 
 
