@@ -293,10 +293,20 @@ class Plan:
 
     def training_groups(self) -> list[list[TrainingRun]]:
         """The training runs grouped by (dataset, method, variant): a group's trials differ only
-        in their seed (one rule serves them; one prediction job predicts them all)."""
+        in their seed (one rule serves them, one rule evaluates them)."""
         groups: dict[tuple[str, str, str], list[TrainingRun]] = {}
         for run in self.training_runs:
             groups.setdefault((run.dataset, run.method, run.variant), []).append(run)
+        return list(groups.values())
+
+    def prediction_groups(self) -> list[list[TrainingRun]]:
+        """The training runs grouped by (dataset, method): one prediction job predicts every
+        model of a method, all variants and trials. Its models sit on one or two networks (the
+        random-init control has its own), each loaded once; and one process instead of one per
+        variant saves a torch start-up (seconds of CPU each) per variant."""
+        groups: dict[tuple[str, str], list[TrainingRun]] = {}
+        for run in self.training_runs:
+            groups.setdefault((run.dataset, run.method), []).append(run)
         return list(groups.values())
 
     @property

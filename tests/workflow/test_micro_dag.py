@@ -50,7 +50,7 @@ def test_changing_one_methods_setting_reruns_that_method_and_the_report(micro_ru
     jobs = planned_jobs(workdir, "--configfile", "changed.yaml")
     trials = config["trials"]
     expected = {"write_method_settings": 1, "train_method_synth_ycbv_oos_base": trials,
-                "predict_models_synth_ycbv_oos_base": 1, "evaluate_predictions_synth_ycbv_oos_base": trials,
+                "predict_models_synth_ycbv_oos": 1, "evaluate_predictions_synth_ycbv_oos_base": trials,
                 "tabulate_results": 1, "render_report": 1, "all": 1}
     # The provenance records the whole config, so it is written again (and only it besides).
     assert {k: v for k, v in jobs.items() if k != "write_provenance"} == expected
@@ -63,11 +63,12 @@ def test_deleting_one_model_reruns_only_what_reads_it_and_reproduces_its_metrics
     before = {path: (workdir / path).read_text() for run in runs for path in run.metrics_files()}
     (workdir / runs[0].model_files()[0]).unlink()
     jobs = planned_jobs(workdir, "--configfile", MICRO)
-    # The training of that trial re-runs; the prediction job of the method's trials re-runs (it
-    # predicts them together), so their evaluations do too.
-    assert jobs == {"train_method_synth_ycbv_ours_base": 1, "predict_models_synth_ycbv_ours_base": 1,
-                    "evaluate_predictions_synth_ycbv_ours_base": trials, "tabulate_results": 1,
-                    "render_report": 1, "all": 1}
+    # The training of that trial re-runs, and the method's prediction job (it predicts all its
+    # variants and trials together), so every evaluation of the method does too.
+    evaluations = {f"evaluate_predictions_synth_ycbv_ours_{variant}": plan.trials_of(variant, "ours")
+                   for variant in plan.variants_of("ours")}
+    assert jobs == {"train_method_synth_ycbv_ours_base": 1, "predict_models_synth_ycbv_ours": 1,
+                    **evaluations, "tabulate_results": 1, "render_report": 1, "all": 1}
     snakemake(workdir, "--configfile", MICRO)
     after = {path: (workdir / path).read_text() for path in before}
     assert after == before  # same seed, same threads: the same metrics to the last digit

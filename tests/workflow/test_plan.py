@@ -101,6 +101,18 @@ def test_tiny_grid(tiny):
         tiny.training_run("synth_ycbv", "full", "random_init", 0)
 
 
+def test_one_prediction_job_per_dataset_and_method(tiny):
+    groups = tiny.prediction_groups()
+    keys = [(group[0].dataset, group[0].method) for group in groups]
+    assert len(keys) == len(set(keys)) == len(tiny.targets) * len(tiny.methods)
+    assert all({run.dataset for run in g} == {g[0].dataset} and {run.method for run in g} == {g[0].method}
+               for g in groups)
+    # Every training folder is predicted by exactly one job.
+    assert sorted(run.folder for g in groups for run in g) == sorted(run.folder for run in tiny.training_runs)
+    ours = next(g for g in groups if (g[0].dataset, g[0].method) == ("synth_ycbv", "ours"))
+    assert {run.variant for run in ours} == {BASE_VARIANT, "no_shuffle", "random_init"}
+
+
 def test_settings_resolve_per_dataset_and_method(tiny):
     ours = json.loads(tiny.settings_json("synth_ycbv", "ours"))["defaults"]
     assert ours["BS"] == 500 and ours["n_B"] == [2, 5, 10] and ours["benchmark_n_B"] == 10

@@ -1,14 +1,13 @@
 # Prediction, evaluation, then the tidy tables.
-#   predict_models        every model of a method's variant (all its trials) in one process: the
-#                         frozen network loaded once, its trunk computed once per test image
+#   predict_models        every model of a method (all its variants and trials) in one process:
+#                         each network loaded once, its trunk computed once per test image
 #   evaluate_predictions  every prediction of one training folder against the test ground truth
 #                         (no torch)
 #   tabulate_results      every metrics file and timing CSV -> results.csv, timings.csv, per_class.csv
 
-# Prediction runs once per (dataset, method, variant) for all its trials: the trials' kernel heads
-# sit on one network, so its trunk is computed once per test image for all of them.
-for _group in PLAN.training_groups():
-    _tag = f"{_group[0].dataset}_{_group[0].method}_{_group[0].variant}"
+# Prediction runs once per (dataset, method) for all its variants and trials (Plan.prediction_groups).
+for _group in PLAN.prediction_groups():
+    _tag = f"{_group[0].dataset}_{_group[0].method}"
 
     rule:
         name:
@@ -36,6 +35,9 @@ for _group in PLAN.training_groups():
             "fastsegm -q predict --models {input.indexes} --dataset {params.dataset} --root {params.root}"
             " --split {input.test} --out-dir {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"
 
+
+for _group in PLAN.training_groups():
+    _tag = f"{_group[0].dataset}_{_group[0].method}_{_group[0].variant}"
     _run = _group[0]
     _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
 
