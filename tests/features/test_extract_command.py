@@ -8,8 +8,6 @@ import torch
 
 from fastsegm.cli import main
 
-pytest.importorskip("fastsegm.models.presets")
-
 
 @pytest.fixture()
 def inputs(tmp_path):

@@ -9,6 +9,7 @@ from fastsegm.features.cache import load_cache
 from fastsegm.features.extract import extract_features, negative_quota
 from fastsegm.features.mask_pixels import mask_targets
 from fastsegm.features.network_pass import NetworkPass, frozen, proposal_settings
+from fastsegm.models import presets
 
 from feature_fixtures import ListDataset, build_small_maskrcnn, synthetic_dataset
 
@@ -190,7 +191,6 @@ def test_float16_overflow_is_refused(dataset, tmp_path):
 
 
 def test_tiny_c4_preset(dataset, tmp_path):
-    presets = pytest.importorskip("fastsegm.models.presets")
     torch.manual_seed(0)
     model, taps = presets.build_preset("tiny_c4", num_classes=4)
     manifest = extract((model, taps), ListDataset([dataset[0], dataset[1]]), tmp_path)

@@ -7,9 +7,8 @@ import torch
 
 from fastsegm.heads import (OnlinePredictor, OnlineRPNHead, fit_online_modules, install_online_rpn,
                             load_online_modules)
+from fastsegm.models import presets
 from tiny_heads_setup import SMALL_CONFIG, network_training_set
-
-presets = pytest.importorskip("fastsegm.models.presets")
 
 SMALL_TINY_C4 = {"width": 32, "head_width": 64, "bottleneck": 16, "mask_width": 16}
 
