@@ -5,8 +5,9 @@ Usage:
     python benchmarks/bench_kernels.py --quick --out /tmp/kernels.csv
 
 The CSV compares, on the same data and in the same run, fit time, predict time (10k points) and test
-accuracy of this FALKON, scikit-learn Nystroem(M) + RidgeClassifier and a plain-GEMM floor (K_nM and
-K_Mn K_nM), over n in {2k, 10k, 50k}, d in {256, 1024}, M in {500, 1000}, 2 threads, float32, median
+accuracy of this FALKON (preconditioned CG, at most 20 iterations, no intercept), scikit-learn
+Nystroem(M) + RidgeClassifier (exact Cholesky solve, fitted intercept) and plain-GEMM floors (K_nM and
+K_Mn K_nM, the latter in float32 and in float64), over n in {2k, 10k, 50k}, d in {256, 1024}, M in {500, 1000}, 2 threads, float32, median
 of 3 repeats, with the ratios on the `falkon` rows. See fastsegm/kernels/benchmark.py.
 """
 

@@ -22,9 +22,12 @@ def _int_list(text: str) -> tuple[int, ...]:
 def register(subparsers) -> None:
     """Add the `bench-kernels` subcommand."""
     parser = subparsers.add_parser(
-        "bench-kernels", help="time FALKON against scikit-learn Nystroem+RidgeClassifier and the GEMM floor",
-        description="Fit / predict time and test accuracy of this FALKON, scikit-learn's Nystroem(M) + "
-                    "RidgeClassifier and a plain-GEMM floor, on the same data, grid n x d x M (float32).")
+        "bench-kernels", help="time FALKON against scikit-learn Nystroem+RidgeClassifier and the GEMM floors",
+        description="Fit / predict time and test accuracy of this FALKON (preconditioned CG, at most 20 "
+                    "iterations, no intercept), scikit-learn's Nystroem(M) + RidgeClassifier (exact Cholesky "
+                    "solve, fitted intercept) and plain-GEMM floors (K_Mn K_nM in float32 and in float64), on "
+                    "the same float32 data, grid n x d x M. The CSV labels each row's solver, iterations, "
+                    "intercept and dtype.")
     parser.add_argument("--out", default="results/bench/kernels.csv", help="CSV to write (default: %(default)s)")
     parser.add_argument("--quick", action="store_true", help="one small configuration, one repeat (smoke test)")
     parser.add_argument("--n", type=_int_list, help="training sizes, e.g. 2000,10000,50000 (default: the grid)")

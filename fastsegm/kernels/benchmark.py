@@ -1,15 +1,24 @@
-"""`fastsegm bench-kernels`: FALKON against scikit-learn's Nystroem + RidgeClassifier and the GEMM floor.
+"""`fastsegm bench-kernels`: FALKON against scikit-learn's Nystroem + RidgeClassifier and the GEMM floors.
 
 Same run, same data, per (n, d, M): fit time, predict time on 10k points and test accuracy of
-  * falkon: this package's solver (float32 data, uniform centres, maxiter 20);
-  * sklearn: make_pipeline(Nystroem(M), RidgeClassifier(alpha = lambda n)), the same estimator
-    (Nystrom kernel ridge regression with M centres) as a user would assemble it;
+  * falkon: this package's solver (float32 data and kernel rows, the M x M products in float64,
+    uniform centres): an *iterative* solver, preconditioned CG for at most maxiter = 20 iterations
+    (fewer when the residual falls below 1e-7; the `iterations` column says how many ran), and
+    *no intercept* (raw scores, SPEC.md s3);
+  * sklearn: make_pipeline(Nystroem(M), RidgeClassifier(alpha = lambda n, solver = "cholesky")),
+    the same model (Nystrom kernel ridge regression with M centres) as a user would assemble it,
+    but solved *exactly* (a Cholesky factorisation, what its "auto" solver picks on dense data) and
+    *with a fitted intercept*, in float32 (scikit-learn keeps the input's dtype);
   * floor: what the hardware needs at least, a plain float32 GEMM for K_nM = X C^T and one for
-    K_Mn K_nM (no kernel, no solve); its predict time is the GEMM X_test C^T.
-Timings are the median of `repeats` runs; evaluation is outside the timers. The problem is not
-linearly separable: labels are the sign of a random tanh network of a 10-d latent code, its
-linear part removed, seen through a random isometric embedding in R^d plus a little noise (so a
-Gaussian kernel can learn it while a linear classifier scores ~50 %).
+    K_Mn K_nM (no kernel, no solve); its predict time is the GEMM X_test C^T;
+  * floor_float64: the same with K_Mn K_nM in float64, the precision FALKON forms it in
+    (fastsegm/kernels/nystrom.py): the floor of FALKON's own arithmetic, beside the float32 one.
+The `solver`, `iterations`, `intercept` and `dtype` columns label each row, so a ratio is never
+read as one between identical computations. Timings are the median of `repeats` runs;
+evaluation is outside the timers. The problem is not linearly separable: labels are the sign of a
+random tanh network of a 10-d latent code, its linear part removed, seen through a random
+isometric embedding in R^d plus a little noise (so a Gaussian kernel can learn it while a linear
+classifier scores ~50 %).
 """
 
 from __future__ import annotations
@@ -25,9 +34,21 @@ import torch
 from fastsegm.kernels.falkon import Falkon
 from fastsegm.kernels.gaussian import GaussianKernel
 
-COLUMNS = ["n", "d", "M", "method", "fit_s", "predict_s", "accuracy", "fit_s_runs", "predict_s_runs",
-           "repeats", "threads", "dtype", "sigma", "penalty", "n_test",
-           "fit_speedup_vs_sklearn", "predict_speedup_vs_sklearn", "fit_over_floor", "accuracy_gap_points"]
+COLUMNS = ["n", "d", "M", "method", "solver", "iterations", "intercept", "dtype",
+           "fit_s", "predict_s", "accuracy", "fit_s_runs", "predict_s_runs",
+           "repeats", "threads", "sigma", "penalty", "n_test",
+           "fit_speedup_vs_sklearn", "predict_speedup_vs_sklearn", "fit_over_floor", "fit_over_floor_float64",
+           "accuracy_gap_points"]
+#: CG iterations at most (FALKON's default, the paper's setting).
+FALKON_MAXITER = 20
+#: What each method computes: solver, intercept, dtype (the CSV's labelling columns).
+METHOD_LABELS = {
+    "falkon": {"solver": f"preconditioned CG (iterative, at most {FALKON_MAXITER} iterations)",
+               "intercept": "none", "dtype": "float32 kernel, float64 M x M"},
+    "sklearn": {"solver": "exact (Cholesky)", "intercept": "fitted", "dtype": "float32"},
+    "floor": {"solver": "none (2 GEMMs)", "intercept": "none", "dtype": "float32"},
+    "floor_float64": {"solver": "none (2 GEMMs)", "intercept": "none", "dtype": "float32 K_nM, float64 K_Mn K_nM"},
+}
 
 FULL_GRID = {"n": (2000, 10000, 50000), "d": (256, 1024), "M": (500, 1000)}
 QUICK_GRID = {"n": (2000,), "d": (256,), "M": (500,)}
@@ -71,9 +92,11 @@ def _accuracy(scores, labels: torch.Tensor) -> float:
 
 
 def bench_config(problem: Problem, M: int, sigma: float, penalty: float, repeats: int, seed: int) -> list[dict]:
-    """Rows (falkon, sklearn, floor) for one (n, d, M) on `problem`.
+    """Rows (falkon, sklearn, floor, floor_float64) for one (n, d, M) on `problem`.
 
     The methods alternate within each repeat, so that load from other processes hits them alike.
+    Each row carries METHOD_LABELS' solver, intercept and dtype; falkon's also the CG iterations
+    its last fit ran.
     """
     from sklearn.kernel_approximation import Nystroem
     from sklearn.linear_model import RidgeClassifier
@@ -85,25 +108,30 @@ def bench_config(problem: Problem, M: int, sigma: float, penalty: float, repeats
     centers = X[torch.randperm(n, generator=torch.Generator().manual_seed(seed))[:M]].contiguous()
 
     def falkon_fit():
-        return Falkon(GaussianKernel(sigma), penalty, M, seed=seed).fit(X, y)
+        return Falkon(GaussianKernel(sigma), penalty, M, maxiter=FALKON_MAXITER, seed=seed).fit(X, y)
 
     def sklearn_fit():
         pipeline = make_pipeline(Nystroem(kernel="rbf", gamma=1.0 / (2 * sigma * sigma), n_components=M,
-                                          random_state=seed), RidgeClassifier(alpha=penalty * n))
+                                          random_state=seed), RidgeClassifier(alpha=penalty * n, solver="cholesky"))
         return pipeline.fit(X_np, y_np)
 
     def floor_fit():
         knm = X @ centers.T
         return knm.T @ knm
 
+    def floor_float64_fit():
+        knm = (X @ centers.T).double()
+        return knm.T @ knm
+
     methods = {
         "falkon": (falkon_fit, lambda model: model.predict(X_test)),
         "sklearn": (sklearn_fit, lambda model: model.decision_function(X_test_np)),
         "floor": (floor_fit, lambda model: X_test @ centers.T),
+        "floor_float64": (floor_float64_fit, lambda model: X_test @ centers.T),
     }
     fit_runs = {name: [] for name in methods}
     predict_runs = {name: [] for name in methods}
-    scores = {}
+    scores, iterations = {}, None
     for _ in range(repeats):
         for name, (fit, predict) in methods.items():
             tic = time.perf_counter()
@@ -112,17 +140,21 @@ def bench_config(problem: Problem, M: int, sigma: float, penalty: float, repeats
             tic = time.perf_counter()
             scores[name] = predict(model)
             predict_runs[name].append(time.perf_counter() - tic)
+            if name == "falkon":
+                iterations = int(model.cg_residuals_.shape[0]) - 1
             del model
     rows = []
     for name in methods:
-        accuracy = float("nan") if name == "floor" else _accuracy(scores[name], y_test)
-        rows.append({"method": name, "fit_s": statistics.median(fit_runs[name]),
+        accuracy = float("nan") if name.startswith("floor") else _accuracy(scores[name], y_test)
+        rows.append({"method": name, **METHOD_LABELS[name], "iterations": iterations if name == "falkon" else "",
+                     "fit_s": statistics.median(fit_runs[name]),
                      "predict_s": statistics.median(predict_runs[name]), "accuracy": accuracy,
                      "fit_s_runs": fit_runs[name], "predict_s_runs": predict_runs[name]})
-    ours, theirs, floor = rows
+    ours, theirs, floor, floor64 = rows
     ours["fit_speedup_vs_sklearn"] = theirs["fit_s"] / ours["fit_s"]
     ours["predict_speedup_vs_sklearn"] = theirs["predict_s"] / ours["predict_s"]
     ours["fit_over_floor"] = ours["fit_s"] / floor["fit_s"]
+    ours["fit_over_floor_float64"] = ours["fit_s"] / floor64["fit_s"]
     ours["accuracy_gap_points"] = 100.0 * (theirs["accuracy"] - ours["accuracy"])
     return rows
 
@@ -143,8 +175,7 @@ def run_benchmark(grid: dict[str, Iterable[int]], repeats: int = 3, threads: int
                 problems.clear()
                 problems[(n, d)] = tanh_teacher_problem(n, n_test, d, seed)
             for row in bench_config(problems[(n, d)], M, sigma, penalty, repeats, seed):
-                row.update({"n": n, "d": d, "M": M, "repeats": repeats, "threads": threads, "dtype": "float32",
-                            "sigma": sigma, "penalty": penalty, "n_test": n_test})
+                row.update({"n": n, "d": d, "M": M, "repeats": repeats, "threads": threads, "sigma": sigma, "penalty": penalty, "n_test": n_test})
                 out.append(row)
     return out
 
@@ -166,14 +197,20 @@ def format_rows(rows: list[dict]) -> list[dict]:
 
 
 def summary_lines(rows: list[dict]) -> list[str]:
-    """Human-readable ratios of the falkon rows (the targets are for n = 50k)."""
-    lines = ["n      d     M     fit_s   sk_fit_s  floor_s  fit_x_sk  pred_x_sk  fit/floor  acc_gap_pts"]
+    """Human-readable ratios of the falkon rows (the targets are for n = 50k), under a legend of
+    what is compared (FALKON: CG iterations, no intercept; scikit-learn: exact, intercept)."""
+    lines = [f"falkon: {METHOD_LABELS['falkon']['solver']}, no intercept; sklearn: exact Cholesky ridge with an "
+             "intercept; floor / floor64: the GEMMs alone, K_Mn K_nM in float32 / float64",
+             "n      d     M     iters  fit_s   sk_fit_s  floor_s  floor64_s  fit_x_sk  pred_x_sk  fit/floor  "
+             "fit/floor64  acc_gap_pts"]
     by_key = {(r["n"], r["d"], r["M"], r["method"]): r for r in rows}
     for r in rows:
         if r["method"] != "falkon":
             continue
         sk, fl = by_key[(r["n"], r["d"], r["M"], "sklearn")], by_key[(r["n"], r["d"], r["M"], "floor")]
-        lines.append(f"{r['n']:<6} {r['d']:<5} {r['M']:<5} {r['fit_s']:<7.3f} {sk['fit_s']:<9.3f} {fl['fit_s']:<8.3f} "
+        fl64 = by_key[(r["n"], r["d"], r["M"], "floor_float64")]
+        lines.append(f"{r['n']:<6} {r['d']:<5} {r['M']:<5} {r['iterations']:<6} {r['fit_s']:<7.3f} {sk['fit_s']:<9.3f} "
+                     f"{fl['fit_s']:<8.3f} {fl64['fit_s']:<10.3f} "
                      f"{r['fit_speedup_vs_sklearn']:<9.2f} {r['predict_speedup_vs_sklearn']:<10.2f} "
-                     f"{r['fit_over_floor']:<10.2f} {r['accuracy_gap_points']:+.2f}")
+                     f"{r['fit_over_floor']:<10.2f} {r['fit_over_floor_float64']:<12.2f} {r['accuracy_gap_points']:+.2f}")
     return lines

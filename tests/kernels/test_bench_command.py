@@ -14,13 +14,21 @@ def test_bench_kernels_writes_csv(tmp_path, capsys):
     with open(out, newline="") as handle:
         rows = list(csv.DictReader(handle))
     assert list(rows[0]) == COLUMNS
-    assert [r["method"] for r in rows] == ["falkon", "sklearn", "floor"]
-    ours, sklearn, floor = rows
+    assert [r["method"] for r in rows] == ["falkon", "sklearn", "floor", "floor_float64"]
+    ours, sklearn, floor, floor64 = rows
     ratio = float(sklearn["fit_s"]) / float(ours["fit_s"])
     assert abs(float(ours["fit_speedup_vs_sklearn"]) - ratio) < 1e-3 * ratio
-    assert len(ours["fit_s_runs"].split(";")) == 2 and floor["accuracy"] == ""
+    ratio64 = float(ours["fit_s"]) / float(floor64["fit_s"])
+    assert abs(float(ours["fit_over_floor_float64"]) - ratio64) < 1e-3 * ratio64
+    assert len(ours["fit_s_runs"].split(";")) == 2 and floor["accuracy"] == "" and floor64["accuracy"] == ""
     assert 0.5 <= float(ours["accuracy"]) <= 1.0
-    assert "fit_x_sk" in capsys.readouterr().out
+    # What is compared is labelled: FALKON iterates without an intercept, scikit-learn solves exactly with one.
+    assert 1 <= int(ours["iterations"]) <= 20 and sklearn["iterations"] == ""
+    assert "CG" in ours["solver"] and "exact" in sklearn["solver"]
+    assert (ours["intercept"], sklearn["intercept"]) == ("none", "fitted")
+    assert floor["dtype"] == "float32" and "float64" in floor64["dtype"] and "float64" in ours["dtype"]
+    printed = capsys.readouterr().out
+    assert "fit_x_sk" in printed and "fit/floor64" in printed and "no intercept" in printed
 
 
 def test_bench_kernels_rejects_m_above_n(tmp_path, capsys):
