@@ -7,6 +7,9 @@ One entry point for both kinds of trained model, keyed on the model file's `kind
   `fastsegm.heads.load_online_modules`, the pre-trained network they sit on is the "pretrained"
   model file their metadata names (KERNEL_HEADS_MODEL_KEYS; or the `pretrained` argument), and
   `fastsegm.heads.OnlinePredictor` predicts (On-line RPN unless the metadata says otherwise).
+  Before predicting, the network file's sha256 is checked against the `pretrained_sha256` the
+  training stored (`fastsegm.protocols.train`): heads put on another network (a re-pre-trained
+  one at the same path, a wrong --pretrained) would predict without error and score nonsense.
 image_id = the 1-based line number of the image in the split file; every listed image is read
 (train=False), so the ids match `fastsegm export-gt` of the same split.
 
@@ -70,6 +73,35 @@ def _pretrained_of(modules_metadata: Mapping[str, Any], path: Path, pretrained: 
                      f"{list(KERNEL_HEADS_MODEL_KEYS)}); pass it explicitly (CLI: --pretrained FILE)")
 
 
+def check_network(model_path: str | os.PathLike, modules_metadata: Mapping[str, Any],
+                  network_path: str | os.PathLike, digests: dict[Path, str] | None = None) -> None:
+    """Check that `network_path` is the network the kernel heads of `model_path` were trained on.
+
+    modules_metadata: the heads file's metadata; its `pretrained_sha256` (written by `fastsegm
+    train`) is compared with the file's sha256. A file that records none (made by hand, or
+    before the field existed) is predicted with a warning. digests: sha256 per resolved path,
+    shared across calls so a network under many heads is read once.
+    Raises ValueError naming both files and both checksums on a mismatch.
+    """
+    from fastsegm.protocols.train import sha256_file
+
+    expected = modules_metadata.get("pretrained_sha256")
+    network_path = Path(network_path)
+    if not expected:
+        log.warning("%s: no pretrained_sha256 in its metadata; cannot check that %s is its network",
+                    model_path, network_path)
+        return
+    key = network_path.resolve()
+    digests = {} if digests is None else digests
+    if key not in digests:
+        digests[key] = sha256_file(network_path)
+    if digests[key] != expected:
+        raise ValueError(f"{model_path}: its kernel heads were trained on a network file with sha256 {expected} "
+                         f"(recorded path {modules_metadata.get('pretrained_model')!r}), but the network file "
+                         f"{network_path} has sha256 {digests[key]}: pass the network they were trained on "
+                         "(CLI: --pretrained FILE) or train them again on this one")
+
+
 def _uses_online_rpn(modules: Any) -> bool:
     metadata = modules.metadata or {}
     if "use_online_rpn" in metadata:
@@ -104,7 +136,11 @@ def load_predictor(model_path: str | os.PathLike, device: torch.device,
         from fastsegm.models import load_pretrained
 
         modules = load_online_modules(path, require=("detection",))
-        model, taps, _metadata = load_pretrained(_pretrained_of(modules.metadata or {}, path, pretrained))
+        network = _pretrained_of(modules.metadata or {}, path, pretrained)
+        if not network.is_file():
+            raise FileNotFoundError(f"{path}: its pre-trained model file {network} does not exist")
+        check_network(path, modules.metadata or {}, network)
+        model, taps, _metadata = load_pretrained(network)
         return _online_predictor(modules, (model.to(device), taps)), kind
     raise ValueError(f"{path}: a {kind!r} model file cannot predict; expected 'finetuned' or 'kernel_heads'")
 
@@ -166,11 +202,13 @@ def _kernel_heads_groups(entries: list[dict[str, Any]], pretrained: Any) -> dict
     from fastsegm.heads import load_online_modules
 
     groups: dict[Path, list[tuple[dict, Any]]] = {}
+    digests: dict[Path, str] = {}
     for entry in entries:
         modules = load_online_modules(entry["path"], require=("detection",))
         network = _pretrained_of(modules.metadata or {}, Path(entry["path"]), pretrained)
         if not network.is_file():
             raise FileNotFoundError(f"{entry['path']}: its pre-trained model file {network} does not exist")
+        check_network(entry["path"], modules.metadata or {}, network, digests)
         groups.setdefault(network.resolve(), []).append((entry, modules))
     return groups
 

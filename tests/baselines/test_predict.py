@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from baseline_fixtures import FEATURE_CLASSES
+from fastsegm.protocols.train import sha256_file
 
 #: Small heads: a few centres, few CG iterations.
 HEADS_CONFIG = {name: {"M": 30, "maxiter": 5} for name in ("rpn", "detection", "segmentation")}
@@ -30,7 +31,8 @@ def kernel_heads(micro_data, pretrained, tmp_path_factory):
     training_set = build_training_set(folder / "cache", n_B=2, BS=40, seed=0)
     modules = fit_online_modules(training_set, HEADS_CONFIG, progress=False)
     path = folder / "heads.pt"
-    save_online_modules(path, modules, {"pretrained_model": str(pretrained), "meta": {"method": "ours"}})
+    save_online_modules(path, modules, {"pretrained_model": str(pretrained), "pretrained_sha256": sha256_file(pretrained),
+                                        "meta": {"method": "ours"}})
     unnamed = folder / "unnamed.pt"
     save_online_modules(unnamed, modules, {"meta": {"method": "ours"}})
     return path, unnamed
@@ -48,7 +50,7 @@ def test_predict_dispatches_kernel_heads_to_the_online_predictor(kernel_heads, m
     assert all(r["category_id"] in range(1, 8) and len(r["bbox"]) == 4 for r in records)
 
 
-def test_kernel_heads_without_their_network_need_it_named(kernel_heads, micro_data, pretrained, tmp_path):
+def test_kernel_heads_without_their_network_need_it_named(kernel_heads, micro_data, pretrained, tmp_path, caplog):
     from fastsegm.predict import predict_split
 
     _, unnamed = kernel_heads
@@ -58,6 +60,40 @@ def test_kernel_heads_without_their_network_need_it_named(kernel_heads, micro_da
     summary = predict_split(unnamed, "synth_ycbv", micro_data["root"], micro_data["test"],
                             tmp_path / "p.json", progress=False, pretrained=pretrained)
     assert summary["images"] == 6
+    # A file that records no network checksum predicts, with a warning that it could not be checked.
+    assert "no pretrained_sha256" in caplog.text
+
+
+def test_kernel_heads_refuse_a_network_other_than_theirs(kernel_heads, micro_data, pretrained, tmp_path):
+    from fastsegm.heads import load_online_modules, save_online_modules
+    from fastsegm.model_index import model_entry, write_models_index
+    from fastsegm.models.random_init import write_random_init
+    from fastsegm.predict import predict_index, predict_split
+    from fastsegm.provenance import RunMeta
+
+    named, _ = kernel_heads
+    other = write_random_init(pretrained, tmp_path / "other_network.pt", seed=1)
+    args = ("synth_ycbv", micro_data["root"], micro_data["test"])
+    # Given explicitly: the checksum recorded at training names the mismatch and both files.
+    with pytest.raises(ValueError, match=rf"{named}: .*trained on a network file with sha256 "
+                                         rf"{sha256_file(pretrained)}.*{other} has sha256 {sha256_file(other)}"):
+        predict_split(named, *args, tmp_path / "p.json", progress=False, pretrained=other)
+    assert not (tmp_path / "p.json").exists()
+    # The network replaced at its recorded path (pre-trained again, say): the same refusal, also
+    # when a whole models.json is predicted.
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    network = moved / "pretrained.pt"
+    network.write_bytes(other.read_bytes())
+    modules = load_online_modules(named)
+    heads = moved / "heads.pt"
+    save_online_modules(heads, modules, {**modules.metadata, "pretrained_model": str(network)})
+    write_models_index(moved, [model_entry(moved, heads, "kernel_heads", RunMeta(method="ours"))])
+    with pytest.raises(ValueError, match=rf"{heads}: .*{network} has sha256"):
+        predict_index(moved / "models.json", *args, tmp_path / "index", progress=False)
+    network.write_bytes(pretrained.read_bytes())  # the right network back: predicts
+    summary = predict_index(moved / "models.json", *args, tmp_path / "index", progress=False)
+    assert summary["heads"]["images"] == 6
 
 
 def test_finetune_and_predict_commands(micro_data, pretrained, tmp_path, capsys):
