@@ -2,7 +2,8 @@
 
 The clock (`train_seconds`) runs only around training steps (reading the images, the forward and
 backward pass, the update); validation, checkpoints and budget snapshots happen outside it, as
-SPEC.md s7 and the paper's Train Time ask. `store_features` first runs its stored-map pass, timed
+SPEC.md s7 and the paper's Train Time ask. The process CPU time and torch's threads are taken with
+it, so the timing rows show whether the machine was loaded (fastsegm.timing.is_loaded). `store_features` first runs its stored-map pass, timed
 on its own as phase `store_features`. Without budgets the run trains `epochs` epochs and keeps the
 epoch with the best validation mAP50 segm; with budgets it trains until the clock passes the last
 budget, saving the model as it passes each one. Reproducible and resumable: see run_state.py.
@@ -157,11 +158,13 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
 
     store = None
     if baseline == "store_features":
-        began = time.perf_counter()
+        began, cpu_began = time.perf_counter(), time.process_time()
         store = StoredMaps(config.store_dtype, store_directory).build(model, dataset, device, progress)
         _sync(device)
         if state.store_seconds is None:  # a resumed run keeps the first measurement of the pass
             state.store_seconds = time.perf_counter() - began
+            state.store_cpu_seconds = time.process_time() - cpu_began
+        state.threads = max(state.threads or 0, torch.get_num_threads())
 
     base_metadata = {"preset": record, "baseline": baseline, "pretrained": str(pretrained_path),
                      "classes": {str(k): v for k, v in (classes or {}).items()} or None,
@@ -177,7 +180,8 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
 
     def save_budget(budget: float) -> None:
         state.budgets_done[outputs.budget_label(budget)] = {
-            "train_seconds": state.train_seconds, "iteration": state.step, "images": state.images_seen}
+            "train_seconds": state.train_seconds, "train_cpu_seconds": state.train_cpu_seconds,
+            "iteration": state.step, "images": state.images_seen}
         snapshot(budget_paths[budget], meta.replace(budget_s=budget), model,
                  {"budget_s": budget, "iteration": state.step, "epoch": state.step / per_epoch,
                   "train_seconds": state.train_seconds, "images_seen": state.images_seen})
@@ -199,12 +203,15 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
         for group in optimizer.param_groups:
             group["lr"] = learning_rate(config, step, warmup)
         _sync(device)
-        began = time.perf_counter()
+        state.threads = max(state.threads or 0, torch.get_num_threads())
+        began, cpu_began = time.perf_counter(), time.process_time()
         loss_dict = batch_losses(model, baseline, dataset, indices, store, num_classes, seed, step, device)
         loss = _update(model, optimizer, loss_dict, config, f"finetune {baseline}: step {step}")
         _sync(device)
         elapsed = time.perf_counter() - began
         state.train_seconds += elapsed
+        if state.train_cpu_seconds is not None:
+            state.train_cpu_seconds += time.process_time() - cpu_began
         state.step, state.images_seen = step + 1, state.images_seen + len(indices)
         loss_value = loss.detach().item()
         state.loss_sum, state.loss_count = state.loss_sum + loss_value, state.loss_count + 1
@@ -218,7 +225,8 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
                 save_budget(budget)
         if position == per_epoch - 1:
             if one_epoch_snapshot and epoch == 0 and not budgets:
-                state.one_epoch = {"train_seconds": state.train_seconds, "iteration": state.step,
+                state.one_epoch = {"train_seconds": state.train_seconds,
+                                   "train_cpu_seconds": state.train_cpu_seconds, "iteration": state.step,
                                    "images": state.images_seen}
                 snapshot(outputs.one_epoch_model_path(out_dir),
                          meta.replace(variant=outputs.ONE_EPOCH_VARIANT), model,
@@ -241,7 +249,7 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
 def _finish_epoch(model, state: RunState, validator, best, epoch: int):
     """Record the completed epoch (validation outside the clock); return the best weights so far."""
     row = {"epoch": epoch + 1, "iteration": state.step, "train_seconds": state.train_seconds,
-           "loss": state.loss_sum / max(state.loss_count, 1)}
+           "train_cpu_seconds": state.train_cpu_seconds, "loss": state.loss_sum / max(state.loss_count, 1)}
     if validator is not None:
         scores = dict(validator(model))
         row.update(scores)
@@ -265,27 +273,35 @@ def _write_outputs(out_dir: Path, model, state: RunState, best, budgets: list[fl
 
     device_name = device_description(device)
     store_images = num_images if state.store_seconds is not None else None
+
+    def timing_rows(row_meta: RunMeta, clock: Mapping[str, Any], images: int) -> list[dict[str, Any]]:
+        # A record from before CPU time was kept (a resumed checkpoint) has none: unknown, not 0.
+        return outputs.timing_rows(row_meta, clock["train_seconds"], images, state.store_seconds, store_images,
+                                   device_name, finetune_cpu_seconds=clock.get("train_cpu_seconds"),
+                                   store_cpu_seconds=state.store_cpu_seconds, threads=state.threads)
+
     rows = []
     for budget in budgets:
         done = state.budgets_done[outputs.budget_label(budget)]
-        rows += outputs.timing_rows(meta.replace(budget_s=budget), done["train_seconds"], int(done["images"]),
-                                    state.store_seconds, store_images, device_name)
+        rows += timing_rows(meta.replace(budget_s=budget), done, int(done["images"]))
     if budgets:  # model.pt is the last budget's model: no second set of rows for it
         selected, weights, seconds = None, model, state.train_seconds
         model_meta, iteration = meta.replace(budget_s=budgets[-1]), state.step
+        clock = {"train_seconds": state.train_seconds, "train_cpu_seconds": state.train_cpu_seconds}
     elif state.best_epoch is not None:
         selected, weights = state.best_epoch, best
-        seconds = state.epoch_rows[selected - 1]["train_seconds"]
+        clock = state.epoch_rows[selected - 1]
+        seconds = clock["train_seconds"]
         model_meta, iteration = meta, state.epoch_rows[selected - 1]["iteration"]
     else:
         selected, weights, seconds, model_meta, iteration = state.epoch, model, state.train_seconds, meta, state.step
+        clock = {"train_seconds": state.train_seconds, "train_cpu_seconds": state.train_cpu_seconds}
     if not budgets:
         images = selected * num_images if state.best_epoch is not None else state.images_seen
-        rows += outputs.timing_rows(meta, seconds, images, state.store_seconds, store_images, device_name)
+        rows += timing_rows(meta, clock, images)
     if state.one_epoch is not None:
-        rows += outputs.timing_rows(meta.replace(variant=outputs.ONE_EPOCH_VARIANT),
-                                    state.one_epoch["train_seconds"], int(state.one_epoch["images"]),
-                                    state.store_seconds, store_images, device_name)
+        rows += timing_rows(meta.replace(variant=outputs.ONE_EPOCH_VARIANT), state.one_epoch,
+                            int(state.one_epoch["images"]))
     outputs.write_epochs_csv(out_dir / "epochs.csv", state.epoch_rows, selected)
     write_timing_csv(out_dir / "timing.csv", rows)
     model_path = snapshot(out_dir / "model.pt", model_meta, weights, {

@@ -80,13 +80,16 @@ def write_epochs_csv(path: str | os.PathLike, rows: Iterable[Mapping[str, Any]],
 
 
 def timing_rows(meta: RunMeta, finetune_seconds: float, images: int, store_seconds: float | None,
-                store_images: int | None, device: str) -> list[dict[str, Any]]:
+                store_images: int | None, device: str, *, finetune_cpu_seconds: float | None = None,
+                store_cpu_seconds: float | None = None, threads: int | None = None) -> list[dict[str, Any]]:
     """The timing rows of one measured model: `store_features` (when the run stored maps) then
-    `finetune`. n_images: images trained on (finetune), images stored (store_features)."""
+    `finetune`. n_images: images trained on (finetune), images stored (store_features); the CPU
+    seconds of each and torch's threads (None where not recorded)."""
     rows = []
     if store_seconds is not None:
-        rows.append(timing_row(meta, "store_features", store_seconds, store_images, device))
-    rows.append(timing_row(meta, "finetune", finetune_seconds, images, device))
+        rows.append(timing_row(meta, "store_features", store_seconds, store_images, device, store_cpu_seconds,
+                               threads))
+    rows.append(timing_row(meta, "finetune", finetune_seconds, images, device, finetune_cpu_seconds, threads))
     return rows
 
 

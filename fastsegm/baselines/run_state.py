@@ -31,16 +31,22 @@ RESUME_FREE_FIELDS = ("checkpoint_every",)
 @dataclasses.dataclass
 class RunState:
     """Progress of a run. step: optimizer steps done; epoch: epochs completed; train_seconds: the
-    training clock (steps only); store_seconds: the stored-map pass (store_features); epoch_rows:
-    one dict per completed epoch (epoch, iteration, train_seconds, loss, mAPs); best_epoch /
-    best_score: the selected epoch so far; budgets_done: {budget: {train_seconds, iteration,
-    images}}; one_epoch: the same for the one-epoch snapshot; loss_sum / loss_count: the running
-    epoch's loss average; images_seen: images trained on; resumed_from: steps it was resumed at."""
+    training clock (steps only); train_cpu_seconds: the process CPU time of those steps (None
+    when resumed from a checkpoint that did not record it); threads: the most torch threads a
+    step ran with; store_seconds / store_cpu_seconds: the stored-map pass (store_features);
+    epoch_rows: one dict per completed epoch (epoch, iteration, train_seconds, train_cpu_seconds,
+    loss, mAPs); best_epoch / best_score: the selected epoch so far; budgets_done: {budget:
+    {train_seconds, train_cpu_seconds, iteration, images}}; one_epoch: the same for the one-epoch
+    snapshot; loss_sum / loss_count: the running epoch's loss average; images_seen: images trained
+    on; resumed_from: steps it was resumed at."""
 
     step: int = 0
     epoch: int = 0
     train_seconds: float = 0.0
+    train_cpu_seconds: float | None = 0.0
+    threads: int | None = None
     store_seconds: float | None = None
+    store_cpu_seconds: float | None = None
     epoch_rows: list[dict[str, Any]] = dataclasses.field(default_factory=list)
     best_epoch: int | None = None
     best_score: float | None = None
@@ -56,8 +62,13 @@ class RunState:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> "RunState":
+        """The state of a checkpoint's record; one written before CPU time was recorded has an
+        unknown (None) CPU time once it has trained."""
         known = {f.name for f in dataclasses.fields(cls)}
-        return cls(**{k: v for k, v in values.items() if k in known})
+        state = cls(**{k: v for k, v in values.items() if k in known})
+        if "train_cpu_seconds" not in values and state.train_seconds > 0:
+            state.train_cpu_seconds = None
+        return state
 
 
 def resume_identity(identity: Mapping[str, Any]) -> dict[str, Any]:

@@ -114,10 +114,12 @@ def json_normal(value: Any) -> Any:
 class CacheManifest:
     """What a cache folder holds. `config` is everything the sampled content depends on.
 
-    shards: per-shard records {file, images: [start, end), sha256, bytes, rows, seconds}.
+    shards: per-shard records {file, images: [start, end), sha256, bytes, rows, labels, seconds,
+    cpu_seconds, threads} (the last two absent in caches written before they were recorded).
     tensors: name -> {"dtype", "shape"} with shape[0] the total rows over all shards.
     classes: the target task's class ids (given, or the labels seen) once complete.
-    timing: {"phase", "seconds", "n_images", "device"} of the extraction (summed over resumes).
+    timing: {"phase", "seconds", "n_images", "device", "cpu_seconds", "threads"} of the
+    extraction (summed over resumes; CPU time and threads None in older caches).
     """
 
     directory: Path
@@ -146,6 +148,19 @@ class CacheManifest:
         return float(sum(s.get("seconds", 0.0) for s in self.shards))
 
     @property
+    def cpu_seconds(self) -> float | None:
+        """Process CPU time of the pass, summed over shards; None if a shard lacks it (written
+        before CPU time was recorded)."""
+        values = [s.get("cpu_seconds") for s in self.shards]
+        return None if not values or any(v is None for v in values) else float(sum(values))
+
+    @property
+    def threads(self) -> int | None:
+        """The most torch threads a shard ran with; None if no shard records it."""
+        values = [s["threads"] for s in self.shards if s.get("threads") is not None]
+        return max(values) if values else None
+
+    @property
     def total_bytes(self) -> int:
         return int(sum(s["bytes"] for s in self.shards))
 
@@ -158,10 +173,12 @@ class CacheManifest:
         return int(sum(s["rows"].get(name, 0) for s in self.shards))
 
     def add_timing(self, timer: Any) -> None:
-        """Add the extraction's phase to a `fastsegm.timing.PhaseTimer` (phase, seconds, n_images)."""
+        """Add the extraction's phase to a `fastsegm.timing.PhaseTimer` (phase, seconds, n_images,
+        CPU seconds and threads where recorded)."""
         if not self.timing:
             raise ValueError(f"feature cache {self.directory} has no timing (extraction incomplete)")
-        timer.add(self.timing["phase"], self.timing["seconds"], self.timing["n_images"])
+        timer.add(self.timing["phase"], self.timing["seconds"], self.timing["n_images"],
+                  self.timing.get("cpu_seconds"), self.timing.get("threads"))
 
     def to_dict(self) -> dict[str, Any]:
         return {"format": CACHE_FORMAT, "version": CACHE_VERSION, "complete": self.complete,

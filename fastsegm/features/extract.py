@@ -4,13 +4,19 @@ The pass runs once per trial, at the largest n_B of the sweep: the per-image quo
 k = ceil(n_B_max * BS / NUM_IMAGES) is sampled without replacement, so every smaller n_B is a
 re-sample of the cache (`build_training_set`). The same function is Ours Serial's second pass:
 it uses whatever RPN is installed in `model.rpn`.
+
+Timing: each shard (the network passes, the sampling, writing the shard and its manifest entry) is
+one block of the pass's phase (fastsegm.timing), so the manifest records the pass's wall time,
+CPU time and threads, summed over resumes. What only names and checks the cache (the network's
+fingerprint, opening or verifying an earlier cache, the provenance record) and the network's
+set-up for the pass are marked `untimed`: they are not part of the method.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
-import time
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -24,6 +30,7 @@ from fastsegm.features.cache import (MANIFEST_NAME, CacheManifest, concat_record
 from fastsegm.features.network_pass import NetworkPass, frozen, proposal_settings
 from fastsegm.models.taps import FeatureTaps
 from fastsegm.provenance import collect, device_description
+from fastsegm.timing import PhaseTimer, check_phase, untimed
 
 MODULES = ("rpn", "detection", "segmentation")
 #: Where F_d's proposals come from; both run `model.rpn` (the label keeps the caches apart).
@@ -84,6 +91,7 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     (naming its file), or a cache that is corrupt or was made with another config.
     """
     modules = _check_modules(modules)
+    check_phase(phase, "extract_features")
     if proposals not in PROPOSAL_SOURCES:
         raise ValueError(f"proposals must be one of {PROPOSAL_SOURCES}, got {proposals!r}")
     if not 0.0 < r <= 1.0:
@@ -97,18 +105,19 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     settings = SamplingSettings(quota=quota, seed=int(seed), r=float(r), rpn_pos_iou=rpn_pos_iou,
                                 rpn_neg_iou=rpn_neg_iou, rpn_reg_iou=rpn_reg_iou,
                                 det_pos_iou=det_pos_iou, det_neg_iou=det_neg_iou, float16=float16)
-    config = {
-        "num_images": num_images, "n_B_max": int(n_B_max), "BS": int(BS), "modules": modules,
-        "proposals": proposals if "detection" in modules else None, "shard_size": int(shard_size),
-        "batch_size": int(batch_size), "pre_nms_top_n": int(pre_nms_top_n),
-        "post_nms_top_n": int(post_nms_top_n), "nms_thresh": float(nms_thresh),
-        "taps": dataclasses.asdict(taps), "model_sha256": model_fingerprint(model),
-        "classes": None if classes is None else sorted(int(c) for c in classes),
-        **dataclasses.asdict(settings), **(extra_config or {}),
-    }
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    manifest = _open_manifest(out_dir, config, resume)
+    with untimed("cache identity: the network's fingerprint, an earlier cache opened and verified"):
+        config = {
+            "num_images": num_images, "n_B_max": int(n_B_max), "BS": int(BS), "modules": modules,
+            "proposals": proposals if "detection" in modules else None, "shard_size": int(shard_size),
+            "batch_size": int(batch_size), "pre_nms_top_n": int(pre_nms_top_n),
+            "post_nms_top_n": int(post_nms_top_n), "nms_thresh": float(nms_thresh),
+            "taps": dataclasses.asdict(taps), "model_sha256": model_fingerprint(model),
+            "classes": None if classes is None else sorted(int(c) for c in classes),
+            **dataclasses.asdict(settings), **(extra_config or {}),
+        }
+        out_dir.mkdir(parents=True, exist_ok=True)
+        manifest = _open_manifest(out_dir, config, resume)
     if manifest.complete:
         return manifest
     npass = NetworkPass(model, taps)
@@ -116,34 +125,54 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     wanted_classes = None if classes is None else {int(c) for c in classes}
     bar = tqdm(total=num_images, initial=manifest.images_done, desc="extract", unit="img",
                disable=not progress)
-    with frozen(model), proposal_settings(model.rpn, pre_nms_top_n, post_nms_top_n, nms_thresh):
-        for start in range(manifest.images_done, num_images, shard_size):
-            tick = time.perf_counter()
-            end = min(start + shard_size, num_images)
-            records = []
-            for first in range(start, end, batch_size):
-                indices = list(range(first, min(first + batch_size, end)))
-                samples = [dataset[i] for i in indices]
-                _check_labels(samples, wanted_classes)
-                records.extend(sample_batch(npass, samples, indices, modules, settings))
-                bar.update(len(indices))
-            tensors = concat_records(records)
-            record = write_shard(out_dir, len(manifest.shards), tensors)
-            if device.type == "cuda":
-                torch.cuda.synchronize(device)
-            record.update(images=[start, end], seconds=time.perf_counter() - tick,
-                          labels=sorted({int(c) for c in tensors["gt.label"].tolist()}))
-            manifest.add_shard(record, tensors)
-            manifest.save()
+    timer = PhaseTimer(device)
+    with contextlib.ExitStack() as network_settings:
+        with untimed("network set-up: eval mode without gradients, the pass's proposal selection"):
+            network_settings.enter_context(frozen(model))
+            network_settings.enter_context(proposal_settings(model.rpn, pre_nms_top_n, post_nms_top_n,
+                                                             nms_thresh))
+        try:
+            for start in range(manifest.images_done, num_images, shard_size):
+                end = min(start + shard_size, num_images)
+                wall, cpu = timer.seconds.get(phase, 0.0), timer.cpu_seconds.get(phase, 0.0)
+                with timer.phase(phase, num_images):
+                    tensors = _shard(npass, dataset, range(start, end), batch_size, modules, settings,
+                                     wanted_classes, bar)
+                    record = write_shard(out_dir, len(manifest.shards), tensors)
+                    record.update(images=[start, end],
+                                  labels=sorted({int(c) for c in tensors["gt.label"].tolist()}))
+                record.update(seconds=timer.seconds[phase] - wall, cpu_seconds=timer.cpu_seconds[phase] - cpu,
+                              threads=timer.threads[phase])
+                with untimed("cache bookkeeping: the shard's manifest entry"):
+                    manifest.add_shard(record, tensors)
+                    manifest.save()  # with the shard's timing: a resumed pass sums the shards
+        finally:
+            with untimed("network set-up restored"):
+                network_settings.close()
     bar.close()
-    seen = sorted({int(c) for shard in manifest.shards for c in shard["labels"]})
-    manifest.classes = sorted(wanted_classes) if wanted_classes is not None else seen
-    manifest.timing = {"phase": phase, "seconds": manifest.seconds, "n_images": num_images,
-                       "device": device_description(device)}
-    manifest.provenance = collect(config, int(seed), device)
-    manifest.complete = True
-    manifest.save()
+    with untimed("cache bookkeeping: classes, timing and provenance records"):
+        seen = sorted({int(c) for shard in manifest.shards for c in shard["labels"]})
+        manifest.classes = sorted(wanted_classes) if wanted_classes is not None else seen
+        manifest.timing = {"phase": phase, "seconds": manifest.seconds, "n_images": num_images,
+                           "device": device_description(device), "cpu_seconds": manifest.cpu_seconds,
+                           "threads": manifest.threads}
+        manifest.provenance = collect(config, int(seed), device)
+        manifest.complete = True
+        manifest.save()
     return manifest
+
+
+def _shard(npass: NetworkPass, dataset: Any, indices: range, batch_size: int, modules: list[str],
+           settings: SamplingSettings, classes: set[int] | None, bar: Any) -> dict[str, torch.Tensor]:
+    """The sampled tensors of the images `indices`, `batch_size` images per forward pass."""
+    records = []
+    for first in range(indices.start, indices.stop, batch_size):
+        batch = list(range(first, min(first + batch_size, indices.stop)))
+        samples = [dataset[i] for i in batch]
+        _check_labels(samples, classes)
+        records.extend(sample_batch(npass, samples, batch, modules, settings))
+        bar.update(len(batch))
+    return concat_records(records)
 
 
 def _open_manifest(out_dir: Path, config: dict[str, Any], resume: bool) -> CacheManifest:

@@ -7,12 +7,14 @@ re-extraction. With one seed the sets are nested (n_B = 2 uses a subset of n_B =
 Then, per classifier, the pooled negatives are shuffled once (off: stream order, image by image,
 for the shuffling ablation), the first n_B * BS kept and cut into batches of BS. Detection
 classes absent from an image take that image's shared buffer (SPEC.md s2 Decision).
+Both belong to the on-line training: with a timer, reading the cache back is timed as phase
+`cache_read` and the rest (re-sampling, Stage 2, the normalisation samples) as `stage2`.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import torch
 
@@ -21,6 +23,7 @@ from fastsegm.features.extract import MODULES, negative_quota
 from fastsegm.features.norm_sample import draw_norm_sample
 from fastsegm.features.sampling import generator_for, random_keys, rank_within_groups
 from fastsegm.features.training_set import ClassifierData, ModuleData, TrainingSet
+from fastsegm.timing import timed
 
 #: Seed stream of the builder, apart from the extraction's per-image streams.
 BUILD_STREAM = 0xB17D
@@ -136,20 +139,32 @@ def _segmentation(t, classes, shuffle, dtype, gen) -> dict[int, ClassifierData]:
 def build_training_set(cache_dir: str | Path, n_B: int, BS: int = 2000, seed: int = 0,
                        shuffle: bool = True, modules: Sequence[str] | None = None,
                        dtype: torch.dtype = torch.float32, norm_total: int = 4000,
-                       norm_positive_fraction: float = 0.8, verify: bool = True) -> TrainingSet:
+                       norm_positive_fraction: float = 0.8, verify: bool = True,
+                       timer: Any = None) -> TrainingSet:
     """The `TrainingSet` for (n_B, BS, seed) from a complete feature cache.
 
     cache_dir: a folder written by `extract_features`. n_B: Minibootstrap batches (<= what the
     cache serves: ceil(n_B * BS / NUM_IMAGES) <= the cache's quota). shuffle: Stage-2 shuffle
     (False = stream order). modules: parts to build (default: all the cache holds; a part not in
     the cache raises). dtype: of the returned features. norm_total / norm_positive_fraction: the
-    normalisation sample. verify: check shard checksums.
+    normalisation sample. verify: check shard checksums. timer: a `fastsegm.timing.PhaseTimer`
+    receiving the phases "cache_read" and "stage2" (None: untimed).
     Keys: anchor type 0..A_total-1 (RPN), class id (detection, segmentation); a key without any
     sample is absent. Negative batches: n_B of BS, fewer or shorter when the pool is short;
     segmentation: one batch of all sampled negative pixels.
     Raises FileNotFoundError / ValueError (missing, incomplete, corrupt cache; n_B too large).
     """
-    manifest, tensors = load_cache(cache_dir, verify=verify, parts=tuple(modules) if modules else None)
+    with timed(timer, "cache_read"):
+        manifest, tensors = load_cache(cache_dir, verify=verify, parts=tuple(modules) if modules else None)
+    with timed(timer, "stage2", manifest.num_images):
+        return _training_set(manifest, tensors, n_B, BS, seed, shuffle, modules, dtype, norm_total,
+                             norm_positive_fraction)
+
+
+def _training_set(manifest: Any, tensors: dict[str, torch.Tensor], n_B: int, BS: int, seed: int, shuffle: bool,
+                  modules: Sequence[str] | None, dtype: torch.dtype, norm_total: int,
+                  norm_positive_fraction: float) -> TrainingSet:
+    """`build_training_set` on a cache already read (its manifest and joined tensors)."""
     cached = manifest.config["modules"]
     modules = list(cached if modules is None else modules)
     missing = [m for m in modules if m not in cached or m not in MODULES]

@@ -10,7 +10,6 @@ Nothing else runs inside a timer.
 
 from __future__ import annotations
 
-import contextlib
 from typing import Any, Callable, Mapping
 
 import torch
@@ -20,10 +19,7 @@ from fastsegm.features.training_set import ClassifierData, ModuleData, TrainingS
 from fastsegm.heads.config import MODULE_NAMES, classifier_seed, resolve_config
 from fastsegm.heads.modules import OnlineModule, OnlineModules
 from fastsegm.heads.registry import make_classifier
-
-
-def _phase(timer: Any, name: str, n_images: int | None):
-    return timer.phase(name, n_images=n_images) if timer is not None else contextlib.nullcontext()
+from fastsegm.timing import timed
 
 
 def _check_module_data(data: ModuleData, expected: str) -> None:
@@ -161,9 +157,9 @@ def fit_online_modules(training_set: TrainingSet, config: Mapping[str, Any] | No
             continue
         _check_module_data(data, name)
         make_classifier(resolved[name]["classifier"], resolved[name])  # fail on a bad name before timing
-        with _phase(timer, "statistics", n_images):
+        with timed(timer, "statistics", n_images):
             normalizer = _fit_normalizer(data, resolved["normalization"])
-        with _phase(timer, name, n_images):
+        with timed(timer, name, n_images):
             if name == "segmentation":
                 fitted[name] = _fit_segmentation(data, normalizer, resolved[name], resolved["seed"], progress)
             else:

@@ -7,9 +7,11 @@
   which needs the On-line RPN fitted at that n_B) runs once per n_B.
 Fitted modules can be memoised across calls (`memo`): `fastsegm tune` changes one module's
 sigma / lambda at a time and refits only what depends on it.
-Timed phases: the passes (their manifests' seconds), "statistics", "rpn", "detection",
-"segmentation" (fastsegm.heads.fit_online_modules). Reading a cache back and Alg. 1's Stage 2
-(re-sampling, shuffle, batches) are measured apart, as `cache_read_seconds`.
+Every step runs inside a timed phase of fastsegm.timing.PHASES, so Train Time is all of it: the
+passes (their manifests' seconds, CPU time and threads), and per fit "cache_read" (the cache read
+back), "stage2" (Alg. 1's re-sampling, shuffle and batches), "statistics", "rpn", "detection",
+"segmentation" (fastsegm.heads.fit_online_modules), and "install_online_rpn". What is left out is
+marked `untimed` with its reason (tests/protocols/test_timed_steps.py finds any other work).
 """
 
 from __future__ import annotations
@@ -18,12 +20,11 @@ import copy
 import dataclasses
 import hashlib
 import json
-import time
 from pathlib import Path
 from typing import Any, Mapping
 
 from fastsegm.protocols.protocol import Extract, Fit, InstallOnlineRPN, Protocol
-from fastsegm.timing import PhaseTimer
+from fastsegm.timing import PhaseTimer, untimed
 
 
 def short_digest(value: Any) -> str:
@@ -36,8 +37,9 @@ class PassRecord:
     """One feature pass: its step, cache folder, timing and size.
 
     n_B: None for a shared pass (it serves every n_B of the sweep), else the n_B it belongs to.
-    seconds / n_images / device: the extraction's timing, read from the cache manifest (so a
-    complete cache found on disk reports the time it took to make).
+    seconds / n_images / device / cpu_seconds / threads: the extraction's timing, read from the
+    cache manifest (so a complete cache found on disk reports the time it took to make; CPU time
+    and threads are None for a cache written before they were recorded).
     """
 
     step: Extract
@@ -48,17 +50,18 @@ class PassRecord:
     device: str | None
     bytes_per_image: float
     content_digest: str
+    cpu_seconds: float | None = None
+    threads: int | None = None
 
 
 @dataclasses.dataclass
 class NBResult:
     """What one n_B produced: the fitted modules (None where the protocol fits none), the timer
-    holding the fit phases, the per-n_B passes and the seconds spent reading caches."""
+    holding its phases (cache reads, Stage 2, fits, installation) and the per-n_B passes."""
 
     modules: dict[str, Any]
     timer: PhaseTimer
     passes: list[PassRecord]
-    cache_read_seconds: float
 
 
 class ProtocolRunner:
@@ -118,7 +121,8 @@ class ProtocolRunner:
                           seconds=float(timing.get("seconds", manifest.seconds)),
                           n_images=int(timing.get("n_images", manifest.num_images)),
                           device=timing.get("device"), bytes_per_image=float(manifest.bytes_per_image),
-                          content_digest=short_digest([shard["sha256"] for shard in manifest.shards]))
+                          content_digest=short_digest([shard["sha256"] for shard in manifest.shards]),
+                          cpu_seconds=timing.get("cpu_seconds"), threads=timing.get("threads"))
 
     def _served_n_B_max(self, cache_dir: Path, n_B_max: int) -> int:
         """The n_B_max to ask for: a complete cache made for a larger sweep (same BS) serves a
@@ -145,16 +149,14 @@ class ProtocolRunner:
     # -- fits --------------------------------------------------------------------------------
 
     def _fit(self, modules: list[str], source: PassRecord, n_B: int, heads: Mapping[str, Any],
-             timer: PhaseTimer) -> tuple[dict[str, Any], float]:
+             timer: PhaseTimer) -> dict[str, Any]:
         from fastsegm.features import build_training_set
         from fastsegm.heads import fit_online_modules
 
-        began = time.perf_counter()
         training_set = build_training_set(source.cache_dir, n_B, int(self.settings["BS"]), seed=self.seed,
-                                          shuffle=self.shuffle, modules=modules)
-        read_seconds = time.perf_counter() - began
+                                          shuffle=self.shuffle, modules=modules, timer=timer)
         fitted = fit_online_modules(training_set, heads, timer, progress=self.progress)
-        return {name: getattr(fitted, name) for name in modules}, read_seconds
+        return {name: getattr(fitted, name) for name in modules}
 
     def _module_key(self, name: str, n_B: int, heads: Mapping[str, Any], source: PassRecord) -> str:
         """What a fitted module depends on: its settings, n_B, and the content of its cache (which
@@ -184,7 +186,6 @@ class ProtocolRunner:
         fitted: dict[str, Any] = {}
         keys: dict[str, str] = {}
         passes: list[PassRecord] = []
-        read_seconds = 0.0
         upstream = ""  # the key of the On-line RPN a pass's proposals came from
         original_rpn = self.model.rpn
         try:
@@ -205,18 +206,21 @@ class ProtocolRunner:
                             by_source.setdefault(sources[name].cache_dir, []).append(name)
                     for cache_dir, names in by_source.items():
                         source = next(r for r in (*self.shared_passes, *passes) if r.cache_dir == cache_dir)
-                        new, seconds = self._fit(names, source, n_B, heads, timer)
-                        read_seconds += seconds
+                        new = self._fit(names, source, n_B, heads, timer)
                         fitted.update(new)
                         if memo is not None:
                             memo.update({keys[name]: new[name] for name in names})
                 elif isinstance(step, InstallOnlineRPN):
-                    install_online_rpn(self.model, self.taps, fitted["rpn"])
+                    with timer.phase("install_online_rpn"):
+                        install_online_rpn(self.model, self.taps, fitted["rpn"])
                     upstream = keys["rpn"]
+                else:
+                    raise TypeError(f"protocol {self.protocol.name!r}: no runner for step {step!r}")
         finally:
-            self.model.rpn = original_rpn
+            with untimed("the network's own RPN put back for the next n_B"):
+                self.model.rpn = original_rpn
         return NBResult(modules={name: fitted.get(name) for name in ("rpn", "detection", "segmentation")},
-                        timer=timer, passes=passes, cache_read_seconds=read_seconds)
+                        timer=timer, passes=passes)
 
     def online_modules(self, result: NBResult, heads_overrides: Mapping[str, Any] | None = None) -> Any:
         """The `OnlineModules` of an NBResult (with the heads config they were fitted with)."""

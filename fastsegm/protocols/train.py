@@ -9,12 +9,15 @@ Outputs in `out_dir`:
   RunMeta (`meta`), the resolved protocol settings (`config`), the seed, the protocol and the
   proposals to use at test (`proposals_at_test`, `use_online_rpn`), the pre-trained model's path
   (`pretrained_model`, which `fastsegm predict` loads) and sha256 (`pretrained_sha256`), the
-  dataset and split, the passes (cache folders, seconds, bytes per image), the phase seconds,
-  Train Time, time after acquisition, and the provenance record.
+  dataset and split, the passes (cache folders, seconds, bytes per image), the phase seconds
+  (every phase of fastsegm.timing.PHASES the n_B ran: its passes, cache reads, Stage 2, fits),
+  Train Time and time after acquisition (their sums, `fastsegm.timing.train_time` /
+  `after_acquisition_time`, as the report computes them), and the provenance record.
 - `meta_nB{n}.json` per n_B: that model's RunMeta alone (`fastsegm evaluate --meta-json` reads it).
 - `models.json` (fastsegm.model_index), written last: one entry `model_nB{n}` per n_B.
-- `timing.csv` (fastsegm.timing columns): a shared pass's row has an empty n_B (it applies to every
-  n_B of the sweep, the report joins it to each); every other row carries its n_B.
+- `timing.csv` (fastsegm.timing columns, with each phase's CPU time and threads): a shared pass's
+  row has an empty n_B (it applies to every n_B of the sweep, the report joins it to each); every
+  other row carries its n_B.
 - `cache/`: the feature caches (a complete one is reused when the command runs again).
 """
 
@@ -35,8 +38,6 @@ log = logging.getLogger(__name__)
 
 #: RunMeta.variant of the runs without Alg. 1's Stage-2 shuffle (negatives in stream order).
 NO_SHUFFLE_VARIANT = "no_shuffle"
-#: Phases absorbed in data acquisition (the stream setting, Sec. VII).
-ACQUISITION_PHASES = ("extraction", "store_features")
 
 
 def sha256_file(path: str | os.PathLike) -> str:
@@ -150,7 +151,7 @@ def _pass_rows(passes: list[Any], meta: RunMeta) -> list[dict[str, Any]]:
     from fastsegm.timing import timing_row
 
     return [timing_row(meta.replace(n_B=record.n_B), record.step.phase, record.seconds, record.n_images,
-                       record.device) for record in passes]
+                       record.device, record.cpu_seconds, record.threads) for record in passes]
 
 
 def _pass_summary(record: Any) -> dict[str, Any]:
@@ -189,7 +190,7 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
     from fastsegm import provenance
     from fastsegm.heads.serialization import MODEL_KIND
     from fastsegm.model_index import index_path, model_entry, write_models_index
-    from fastsegm.timing import write_timing_csv
+    from fastsegm.timing import after_acquisition_time, train_time, write_timing_csv
 
     if not isinstance(trial, int) or trial < 0 or not isinstance(seed, int):
         raise ValueError(f"trial must be an integer >= 0 and seed an integer, got {trial!r}, {seed!r}")
@@ -223,8 +224,7 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
         n_rows = _pass_rows(result.passes, meta) + result.timer.rows(meta, device_name)
         rows.extend(n_rows)
         phases = {row["phase"]: row["seconds"] for row in _pass_rows(shared, meta) + n_rows}
-        train_time = sum(phases.values())
-        after = sum(s for phase, s in phases.items() if phase not in ACQUISITION_PHASES)
+        total, after = train_time(phases), after_acquisition_time(phases)
         metadata = {
             "meta": meta.to_dict(), "protocol": protocol.name, "steps": protocol.describe_steps(),
             "proposals_at_test": protocol.test_proposals,
@@ -234,8 +234,7 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
             "pretrained_sha256": context["pretrained"]["sha256"],
             "pretrained_preset": context["pretrained"]["preset"], "dataset": context["dataset"],
             "passes": [_pass_summary(r) for r in (*shared, *result.passes)],
-            "phases": phases, "train_time_s": train_time, "after_acquisition_s": after,
-            "cache_read_seconds": result.cache_read_seconds,
+            "phases": phases, "train_time_s": total, "after_acquisition_s": after,
             "provenance": provenance.collect(settings, seed, context["device"]),
         }
         path = model_path(out_dir, n_B)
@@ -244,7 +243,7 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
         paths.append(path)
         entries.append(model_entry(out_dir, path, MODEL_KIND, meta))
         log.info("%s %s n_B=%d: Train Time %.1f s (after acquisition %.1f s; %s) -> %s", protocol.name,
-                 meta.dataset, n_B, train_time, after,
+                 meta.dataset, n_B, total, after,
                  ", ".join(f"{k} {v:.1f}" for k, v in phases.items()), path)
     write_timing_csv(out_dir / "timing.csv", rows)
     write_models_index(out_dir, entries)  # last: its presence says every model file is complete

@@ -31,18 +31,20 @@ NO_SHUFFLE_VARIANT = "no_shuffle"
 
 @dataclasses.dataclass(frozen=True)
 class Stat:
-    """mean and population std (ddof = 0) of n values; mean None when n == 0; std None if unknown."""
+    """mean, population std (ddof = 0) and median of n values; mean None when n == 0; std None if
+    unknown; median None when not known (the paper's numbers give a mean and a std only)."""
 
     mean: float | None
     std: float | None
     n: int
+    median: float | None = None
 
     @classmethod
     def of(cls, values: Iterable[float | None]) -> "Stat":
         kept = [float(v) for v in values if v is not None and not math.isnan(v)]
         if not kept:
             return cls(None, None, 0)
-        return cls(float(np.mean(kept)), float(np.std(kept, ddof=0)), len(kept))
+        return cls(float(np.mean(kept)), float(np.std(kept, ddof=0)), len(kept), float(np.median(kept)))
 
 
 @dataclasses.dataclass

@@ -1,7 +1,8 @@
 """Find and load the files under a results folder: metrics JSON, timing CSVs, provenance JSON.
 
 A metrics file is any JSON object with a `meta` object and `mAP50_segm`; a timing CSV is any CSV
-whose header names `phase` and `seconds` (it must then be exactly `TIMING_COLUMNS`); a provenance
+whose header names `phase` and `seconds` (it must then be `TIMING_COLUMNS`, or an older file's
+header, and every phase one of fastsegm.timing.PHASES, the phases Train Time sums); a provenance
 file is `provenance.json` or any JSON object with `git_revision` and `versions` (a metrics file may
 also carry one under `provenance`). Everything else (splits, predictions, ground truth) is skipped.
 Every value is checked and typed here, so later stages can trust it; a bad one raises ValueError
@@ -19,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from fastsegm.provenance import RunMeta
-from fastsegm.timing import read_timing_csv
+from fastsegm.timing import check_phase, read_timing_csv
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +38,8 @@ class Collected:
 
     source: where it came from, for the report's text. metrics: one dict per metrics file (or
     results.csv row): `meta` (RunMeta.to_dict(), typed), the four mAPs, `path`. timings: one dict per
-    timing row: the RunMeta fields, phase, seconds, n_images, device, `path`, `line`. provenance:
+    timing row: the RunMeta fields, phase, seconds, n_images, device, cpu_seconds, threads (None in
+    files written before they were recorded), `path`, `line`. provenance:
     the provenance dicts, each with its `path` added.
     """
 
@@ -153,8 +155,9 @@ def checked_percent(value: Any, where: str) -> float:
 def load_timing_file(path: str | Path) -> list[dict[str, Any]] | None:
     """Typed rows of a timing CSV, or None if the CSV is not a timing CSV (no phase/seconds columns).
 
-    Raises ValueError for a timing CSV whose header differs from TIMING_COLUMNS or whose cells do
-    not parse (the message names the file and line).
+    Raises ValueError for a timing CSV whose header differs from TIMING_COLUMNS (and from the older
+    headers `read_timing_csv` reads), whose phase is not in PHASES, or whose cells do not parse
+    (the message names the file and line).
     """
     path = Path(path)
     with open(path, newline="", encoding="utf-8") as handle:
@@ -167,12 +170,20 @@ def load_timing_file(path: str | Path) -> list[dict[str, Any]] | None:
         row = typed_meta({k: raw[k] for k in RunMeta.FIELDS}, where)
         if not raw["phase"]:
             raise ValueError(f"{where}: empty phase name")
+        check_phase(raw["phase"], where)
         seconds = _as_float(raw["seconds"], f"{where}: seconds")
         if seconds is None or seconds < 0:
             raise ValueError(f"{where}: seconds = {raw['seconds']!r}: expected a number >= 0")
+        cpu_seconds = _as_float(raw["cpu_seconds"], f"{where}: cpu_seconds")
+        if cpu_seconds is not None and cpu_seconds < 0:
+            raise ValueError(f"{where}: cpu_seconds = {raw['cpu_seconds']!r}: expected a number >= 0 or empty")
+        threads = _as_int(raw["threads"], f"{where}: threads")
+        if threads is not None and threads < 1:
+            raise ValueError(f"{where}: threads = {raw['threads']!r}: expected an integer >= 1 or empty")
         row.update(phase=raw["phase"], seconds=seconds,
                    n_images=_as_int(raw["n_images"], f"{where}: n_images"),
-                   device=raw["device"] or None, path=str(path), line=line)
+                   device=raw["device"] or None, cpu_seconds=cpu_seconds, threads=threads,
+                   path=str(path), line=line)
         rows.append(row)
     return rows
 

@@ -27,6 +27,7 @@ from fastsegm.reporting.render import Table, to_csv, to_markdown, write_table
 from fastsegm.reporting.runs import Run, join_runs
 from fastsegm.reporting.tables import paper_tables, stream_table
 from fastsegm.reporting.timings import after_acquisition_table, extraction_fps_table, phase_table
+from fastsegm.timing import LOADED_CPU_FRACTION
 from fastsegm.reporting.tuning import tuning_tables
 
 
@@ -241,7 +242,7 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
         png, pdf, data = paths
         lines += [f"### Trade-off on {dataset}", "", f"![mAPs vs time after acquisition, {dataset}]({png})", "",
                   f"Files: [PNG]({png}), [PDF]({pdf}), [data (CSV)]({data}). Mean line and ± one std band over trials.", ""]
-    lines += ["## Timings", ""]
+    lines += ["## Timings", "", _timing_conditions(report), ""]
     for table in report.timing_tables:
         body = to_markdown(table, heading=f"### {table.title}").rstrip() if table.rows else \
             f"### {table.title}\n\nNo timing rows."
@@ -249,6 +250,33 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
     lines += _claims_section(report, spec) + [""]
     lines += _provenance_section(report.collected) + [""]
     return "\n".join(lines)
+
+
+def _timing_conditions(report: Report) -> str:
+    """The sentence on the machine's load: which phases ran loaded, from the phase table's flags."""
+    records = next((t.records for t in report.timing_tables if t.name == "phases"), [])
+    flagged = [r for r in records if r["loaded_trials"]]
+    checked = sum(1 for r in records if r["checked_trials"])
+    rule = (f"A phase is flagged *loaded* when the process ran on a CPU for under {LOADED_CPU_FRACTION:g} of its "
+            f"wall time (CPU / (wall × threads) < {LOADED_CPU_FRACTION:g} / threads): CPU-bound work on an idle "
+            "machine never does, so other jobs shared its cores and its time overstates what the method needs.")
+    if not records:
+        return rule
+    if not checked:
+        return rule + " No timing row here records its CPU time and threads (files written before they were), " \
+                      "so no phase could be checked."
+    if not flagged:
+        return rule + f" None of the {checked} phases checked was loaded."
+    names = ", ".join(" ".join(p for p in (r["dataset"], r["cell"], _point_of(r), r["phase"]) if p)
+                      + f" ({r['loaded_trials']} of {r['checked_trials']} trials)" for r in flagged)
+    return rule + f" **{len(flagged)} of {checked} phases checked ran loaded**: {names}; read their times, and " \
+                  "the claims that rest on them, as upper bounds."
+
+
+def _point_of(record: Mapping[str, Any]) -> str:
+    if record.get("budget_s") is not None:
+        return f"budget {record['budget_s']:g} s"
+    return f"n_B = {record['n_B']}" if record.get("n_B") is not None else ""
 
 
 def _methods_table(report: Report) -> Table:

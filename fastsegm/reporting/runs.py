@@ -6,8 +6,11 @@ seed, n_B, budget_s, shuffle is equal or empty in the row. An empty field marks 
 several runs of a trial, e.g. the one extraction that serves the whole n_B sweep. Per phase the
 most specific row wins, so a run-wide row never adds to a per-budget one.
 
-Train Time = sum of a run's phases; time after acquisition = the sum without the phases absorbed
-in data acquisition (`extraction`, `store_features`), the stream setting of Sec. VII.
+Train Time = sum of a run's phases (every one in fastsegm.timing.PHASES, the list the writers use);
+time after acquisition = the sum without the phases absorbed in data acquisition
+(fastsegm.timing.ACQUISITION_PHASES: `extraction`, `store_features`), the stream setting of Sec. VII.
+A phase whose row records its CPU time and threads is checked for load (`fastsegm.timing.is_loaded`);
+a row without them (an older file) is not.
 """
 
 from __future__ import annotations
@@ -17,9 +20,8 @@ from collections import defaultdict
 from typing import Any, Iterable
 
 from fastsegm.reporting.collect import METRIC_KEYS
+from fastsegm.timing import after_acquisition_time, is_loaded, train_time, utilisation
 
-#: Phases that run while the images are acquired, so the stream setting does not wait for them.
-ACQUISITION_PHASES = ("extraction", "store_features")
 IDENTITY_FIELDS = ("run", "dataset", "method", "variant", "trial")
 SHARED_FIELDS = ("head", "seed", "n_B", "budget_s", "shuffle")
 
@@ -29,8 +31,9 @@ class Run:
     """A metrics file and its timings.
 
     meta: the RunMeta fields; metrics: the four mAPs (percent); phases: seconds per phase;
-    phase_images: images per phase where the timer recorded them; train_time_s and
-    after_acquisition_s are None when no timing row matched.
+    phase_images: images per phase where the timer recorded them; phase_cpu / phase_threads /
+    phase_device: each phase's process CPU seconds, torch threads and device (None where the row
+    has none); train_time_s and after_acquisition_s are None when no timing row matched.
     """
 
     meta: dict[str, Any]
@@ -38,16 +41,31 @@ class Run:
     path: str
     phases: dict[str, float]
     phase_images: dict[str, int]
+    phase_cpu: dict[str, float | None] = dataclasses.field(default_factory=dict)
+    phase_threads: dict[str, int | None] = dataclasses.field(default_factory=dict)
+    phase_device: dict[str, str | None] = dataclasses.field(default_factory=dict)
 
     @property
     def train_time_s(self) -> float | None:
-        return sum(self.phases.values()) if self.phases else None
+        return train_time(self.phases) if self.phases else None
 
     @property
     def after_acquisition_s(self) -> float | None:
-        if not self.phases:
-            return None
-        return sum(s for phase, s in self.phases.items() if phase not in ACQUISITION_PHASES)
+        return after_acquisition_time(self.phases) if self.phases else None
+
+    def utilisation(self, phase: str) -> float | None:
+        """CPU / (wall x threads) of `phase`; None where the row lacks CPU time or threads."""
+        return utilisation(self.phases.get(phase), self.phase_cpu.get(phase), self.phase_threads.get(phase))
+
+    def loaded(self, phase: str) -> bool | None:
+        """Whether `phase` ran on a loaded machine (fastsegm.timing.is_loaded); None: not checked."""
+        return is_loaded(self.phases.get(phase), self.phase_cpu.get(phase), self.phase_threads.get(phase),
+                         self.phase_device.get(phase))
+
+    @property
+    def loaded_phases(self) -> tuple[str, ...]:
+        """The phases flagged as loaded, in the order the run has them."""
+        return tuple(phase for phase in self.phases if self.loaded(phase))
 
     def value(self, key: str) -> float | None:
         """A metric, `train_time_s` or `after_acquisition_s`."""
@@ -122,5 +140,8 @@ def join_runs(metrics: list[dict[str, Any]], timings: list[dict[str, Any]]) -> l
         phases = {phase: row["seconds"] for phase, (_, row) in best.items()}
         images = {phase: row["n_images"] for phase, (_, row) in best.items() if row["n_images"]}
         runs.append(Run(meta=dict(meta), metrics={k: record[k] for k in METRIC_KEYS},
-                        path=record["path"], phases=phases, phase_images=images))
+                        path=record["path"], phases=phases, phase_images=images,
+                        phase_cpu={phase: row.get("cpu_seconds") for phase, (_, row) in best.items()},
+                        phase_threads={phase: row.get("threads") for phase, (_, row) in best.items()},
+                        phase_device={phase: row.get("device") for phase, (_, row) in best.items()}))
     return runs

@@ -139,6 +139,11 @@ def test_outputs_record_the_selected_epoch(runs, baseline):
     assert float(finetune_row["seconds"]) == pytest.approx(result.train_seconds)
     assert finetune_row["method"] == baseline and finetune_row["budget_s"] == ""
     assert finetune_row["shuffle"] == "True" and finetune_row["run"] == "micro"
+    # Each row shows its conditions: the steps' process CPU time (the selected epoch's) and threads.
+    selected_clock = result.state.epoch_rows[result.selected_epoch - 1]
+    for row in main_rows:
+        assert float(row["cpu_seconds"]) > 0 and int(row["threads"]) == 1  # the tests run at one thread
+    assert float(finetune_row["cpu_seconds"]) == pytest.approx(selected_clock["train_cpu_seconds"])
     meta = json.loads((folder / "meta.json").read_text())
     assert meta["method"] == baseline and meta["budget_s"] is None and meta["shuffle"] is True
     assert not (folder / "checkpoint.pt").exists()
@@ -209,6 +214,8 @@ def test_time_budgets_save_models_and_stop_at_the_last(micro_data, pretrained, t
     rows = read_timing_csv(tmp_path / "timing.csv")
     assert sorted(float(r["budget_s"]) for r in rows) == budgets
     assert all(r["phase"] == "finetune" for r in rows)
+    cpu = [float(r["cpu_seconds"]) for r in sorted(rows, key=lambda r: float(r["budget_s"]))]
+    assert 0 < cpu[0] < cpu[1] == pytest.approx(result.state.train_cpu_seconds)
     metadata = load_model_file(tmp_path / "model.pt", "finetuned").metadata
     assert metadata["meta"]["budget_s"] == budgets[-1] and metadata["epoch"] is None
     from fastsegm.model_index import read_models_index
@@ -277,3 +284,18 @@ def test_a_lost_snapshot_makes_the_run_start_over(micro_data, pretrained, tmp_pa
                      seed=0, **kwargs)
     assert again.state.resumed_from == [] and (tmp_path / "one_epoch.pt").exists()
     assert (tmp_path / "models.json").exists()
+
+
+def test_a_checkpoint_without_cpu_time_leaves_it_unknown():
+    """A run resumed from a checkpoint written before CPU time was recorded cannot know it: None
+    (an empty cell, never flagged), not the CPU time of the resumed part alone."""
+    from fastsegm.baselines.outputs import timing_rows
+    from fastsegm.baselines.run_state import RunState
+    from fastsegm.provenance import RunMeta
+
+    old = RunState.from_dict({"step": 5, "epoch": 0, "train_seconds": 2.0})
+    assert old.train_cpu_seconds is None and old.threads is None
+    assert RunState.from_dict({"step": 0, "train_seconds": 0.0}).train_cpu_seconds == 0.0
+    rows = timing_rows(RunMeta(dataset="d", method="full"), 2.0, 5, None, None, "cpu",
+                       finetune_cpu_seconds=old.train_cpu_seconds, threads=old.threads)
+    assert [(r["phase"], r["cpu_seconds"], r["threads"]) for r in rows] == [("finetune", None, None)]

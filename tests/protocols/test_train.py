@@ -43,7 +43,11 @@ def test_ours_extracts_once_for_the_whole_sweep(trained, micro):
     extraction = [r for r in rows if r["phase"] == "extraction"]
     assert len(extraction) == 1 and extraction[0]["n_B"] == "" and int(extraction[0]["n_images"]) == 10
     for n_B in ("2", "3"):
-        assert {r["phase"] for r in rows if r["n_B"] == n_B} == {"statistics", "rpn", "detection", "segmentation"}
+        # All on-line training is timed: reading the cache back and Alg. 1's Stage 2 too (issue 10).
+        assert {r["phase"] for r in rows if r["n_B"] == n_B} == \
+            {"cache_read", "stage2", "statistics", "rpn", "detection", "segmentation"}
+    # Each row shows the conditions it was measured in: the phase's CPU time and threads.
+    assert all(float(r["cpu_seconds"]) >= 0 and int(r["threads"]) == 1 for r in rows)
     assert {(r["run"], r["dataset"], r["method"], r["head"], r["variant"], r["trial"], r["seed"], r["shuffle"])
             for r in rows} == {("micro", "synth_ycbv", "ours", "falkon", "", "0", "0", "True")}
     assert [p.name for p in (out / "cache").iterdir()] == ["extraction_rpn-detection-segmentation"]
@@ -63,6 +67,7 @@ def test_model_files_carry_what_predict_and_report_need(trained, micro):
     assert metadata["use_online_rpn"] is True and metadata["proposals_at_test"] == "online"
     assert metadata["config"]["BS"] == 50 and metadata["seed"] == 0 and metadata["provenance"]["seed"] == 0
     phases = metadata["phases"]
+    assert {"cache_read", "stage2"} <= set(phases) and "cache_read_seconds" not in metadata
     assert metadata["train_time_s"] == pytest.approx(sum(phases.values()))
     assert metadata["after_acquisition_s"] == pytest.approx(sum(phases.values()) - phases["extraction"])
     rows = {r["phase"]: float(r["seconds"]) for r in _rows(out) if r["n_B"] in ("", "3")}
@@ -87,8 +92,9 @@ def test_serial_second_pass_runs_per_n_B_on_the_online_rpn_with_gt(trained):
     assert bool((positives >= instances).all()) and int(instances.sum()) > 0
     _, ours = load_cache(trained["ours"][0] / "cache" / "extraction_rpn-detection-segmentation")
     assert not torch.equal(ours["detection.box"], tensors["detection.box"])  # other proposals
-    assert {r["phase"] for r in rows if r["n_B"] == "3"} == {"extraction_serial", "statistics", "rpn",
-                                                             "detection", "segmentation"}
+    assert {r["phase"] for r in rows if r["n_B"] == "3"} == {
+        "extraction_serial", "cache_read", "stage2", "statistics", "rpn", "install_online_rpn",
+        "detection", "segmentation"}
 
 
 def test_oos_keeps_the_pretrained_rpn(trained):

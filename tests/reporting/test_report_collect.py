@@ -103,6 +103,11 @@ def test_timing_csv_with_a_wrong_header(tmp_path):
     ("seconds", "-2", "expected a number >= 0"),
     ("trial", "x", "meta.trial = 'x': expected an integer"),
     ("phase", "", "empty phase name"),
+    ("phase", "evaluation", "phase 'evaluation' is not a timed phase; PHASES"),
+    ("cpu_seconds", "lots", "cpu_seconds = 'lots': expected a number"),
+    ("cpu_seconds", "-1", "cpu_seconds = '-1': expected a number >= 0 or empty"),
+    ("threads", "1.5", "threads = '1.5': expected an integer"),
+    ("threads", "0", "threads = '0': expected an integer >= 1 or empty"),
 ])
 def test_bad_timing_cell_names_file_and_line(tmp_path, column, value, message):
     metrics_file(tmp_path, META, {"mAP50_segm": 50.0})
@@ -113,3 +118,27 @@ def test_bad_timing_cell_names_file_and_line(tmp_path, column, value, message):
     with pytest.raises(ValueError, match=message) as info:
         collect(tmp_path)
     assert f"{path}:2" in str(info.value)
+
+
+@pytest.mark.parametrize("dropped", [("cpu_seconds", "threads"), ("head", "cpu_seconds", "threads")])
+def test_older_timing_csvs_are_read_without_conditions(tmp_path, dropped):
+    """Files written before `cpu_seconds` / `threads` (and `head`) existed: those cells are null."""
+    metrics_file(tmp_path, META, {"mAP50_segm": 50.0})
+    columns = [c for c in TIMING_COLUMNS if c not in dropped]
+    row = {k: ("" if v is None else v) for k, v in timing_row(META, "rpn", 1.5, device="cpu").items()}
+    (tmp_path / "t.csv").write_text(",".join(columns) + "\n" + ",".join(str(row[k]) for k in columns) + "\n")
+    (timing,) = collect(tmp_path).timings
+    assert timing["seconds"] == 1.5 and timing["cpu_seconds"] is None and timing["threads"] is None
+    assert timing["device"] == "cpu"
+
+
+def test_timing_rows_carry_cpu_time_and_threads(tmp_path):
+    metrics_file(tmp_path, META, {"mAP50_segm": 50.0})
+    write_timing_csv(tmp_path / "t.csv", [timing_row(META, "stage2", 2.0, cpu_seconds=1.5, threads=2)])
+    (timing,) = collect(tmp_path).timings
+    assert (timing["phase"], timing["cpu_seconds"], timing["threads"]) == ("stage2", 1.5, 2)
+
+
+def test_a_phase_outside_the_list_cannot_be_written():
+    with pytest.raises(ValueError, match="phase 'warmup' is not a timed phase"):
+        timing_row(META, "warmup", 1.0)
