@@ -1,7 +1,7 @@
 """Phase timers, the list of timed phases, and tidy timing rows.
 
-`PHASES` is the one list of the phases a run's Train Time sums (SPEC.md s6 as docs/workflow.md
-states it: feature extraction and all on-line training; model loading and evaluation excluded).
+`PHASES` is the one list of the phases a run's Train Time sums (docs/workflow.md, timing CSV:
+feature extraction and all on-line training; model loading and evaluation excluded).
 The writers (`PhaseTimer`, `timing_row`) refuse a phase it does not name and the readers (the
 report) too, so a phase cannot be timed without being counted, nor counted without being listed.
 `train_time` and `after_acquisition_time` are the two sums, used by `fastsegm train` and by the

@@ -4,7 +4,7 @@ Same run, same data, per (n, d, M): fit time, predict time on 10k points and tes
   * falkon: this package's solver (float32 data and kernel rows, the M x M products in float64,
     uniform centres): an *iterative* solver, preconditioned CG for at most maxiter = 20 iterations
     (fewer when the residual falls below 1e-7; the `iterations` column says how many ran), and
-    *no intercept* (raw scores, SPEC.md s3);
+    *no intercept* (raw scores);
   * sklearn: make_pipeline(Nystroem(M), RidgeClassifier(alpha = lambda n, solver = "cholesky")),
     the same model (Nystrom kernel ridge regression with M centres) as a user would assemble it,
     but solved *exactly* (a Cholesky factorisation, what its "auto" solver picks on dense data) and

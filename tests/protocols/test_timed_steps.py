@@ -1,4 +1,4 @@
-"""Train Time is complete: no step of a protocol runs outside a timed phase (SPEC.md s6, issue 10).
+"""Train Time is complete: no step of a protocol runs outside a timed phase (docs/workflow.md, issue 10).
 
 `sys.setprofile` sees every call into torch's C functions while a protocol trains (passes, cache
 reads, Stage 2, fits, installing the On-line RPN). Each must happen inside a phase of
