@@ -9,6 +9,12 @@ trade-off figures. `role_view` renames cells by the paper method they stand for,
 
 Std is the population std (ddof = 0). A configuration with fewer trials than expected keeps its
 mean over the trials it has and says which trials are missing (`Cell.missing_trials`).
+
+A cell never pretends to be a configuration that was not run. When the benchmark configuration of
+a method is missing (no run without a time budget, or an n_B sweep without the benchmark n_B), the
+nearest run fills the tables' row but is marked `Cell.stand_in` (why), and no claim is decided on
+it; a baseline without a one-epoch run has no `@one_epoch` cell; a budget point without timing
+rows has no time (it is not on the trade-off curve in time, and the stream claim cannot use it).
 """
 
 from __future__ import annotations
@@ -53,7 +59,9 @@ class Cell:
 
     values: Stat per VALUE_KEYS entry; trials: the trial indices that have a metrics file;
     n_expected: trials the run should have (None if unknown); config: the selected meta fields
-    (method, variant, n_B, budget_s, shuffle); note: how it was chosen, when that needs saying.
+    (method, variant, n_B, budget_s, shuffle); note: how it was chosen, when that needs saying;
+    stand_in: why the cell holds another configuration than the one it names ("" when it holds
+    its own: the claims use only those); loaded: the phases flagged as loaded in any of its runs.
     """
 
     name: str
@@ -63,6 +71,8 @@ class Cell:
     n_expected: int | None
     config: dict[str, Any]
     note: str = ""
+    stand_in: str = ""
+    loaded: tuple[str, ...] = ()
 
     def stat(self, key: str) -> Stat:
         return self.values.get(key, Stat(None, None, 0))
@@ -100,11 +110,12 @@ class ResultSet:
 
 
 def summarise(name: str, dataset: str, runs: list[Run], n_expected: int | None,
-              config: Mapping[str, Any], note: str = "") -> Cell:
+              config: Mapping[str, Any], note: str = "", stand_in: str = "") -> Cell:
     """The Cell of `runs` (the trials of one configuration)."""
     values = {key: Stat.of(run.value(key) for run in runs) for key in VALUE_KEYS}
     trials = tuple(sorted({run.meta["trial"] for run in runs}))
-    return Cell(name, dataset, values, trials, n_expected, dict(config), note)
+    loaded = tuple(dict.fromkeys(phase for run in runs for phase in run.loaded_phases))
+    return Cell(name, dataset, values, trials, n_expected, dict(config), note, stand_in, loaded)
 
 
 def _config_key(meta: Mapping[str, Any]) -> tuple:
@@ -157,32 +168,42 @@ def expected_trials(provenance: list[Mapping[str, Any]], runs: list[Run],
 
 
 def _pick_benchmark(configs: dict[tuple, list[Run]], preferred: tuple[int, str] | None,
-                    variant: str | None = None) -> tuple[tuple, str]:
-    """The benchmark configuration among those of one cell name, and a note when a choice was made.
+                    variant: str | None = None) -> tuple[tuple, str, str]:
+    """The benchmark configuration among those of one cell name: (key, note, stand_in).
 
-    preferred: (n_B, where it comes from) of the benchmark when an n_B sweep was run. variant: the
-    cell's variant, preferred among runs that differ only in variant (a no-shuffle run's own model
-    over its one-epoch snapshot, which lands in the same cell).
+    note says how it was chosen when that needs saying; stand_in is non-empty (the reason) when
+    the benchmark configuration was not run and another fills its row. preferred: (n_B, where it
+    comes from) of the benchmark when an n_B sweep was run. variant: the cell's variant, preferred
+    among runs that differ only in variant (a no-shuffle run's own model over its one-epoch
+    snapshot, which lands in the same cell).
     """
     full_runs = [k for k in configs if k[3] is None]
     if not full_runs:
         key = max(configs, key=lambda k: k[3])
-        return key, f"no run without a time budget: the largest budget ({key[3]:g} s) stands in"
+        why = f"no run without a time budget: the largest budget ({key[3]:g} s) stands in"
+        return key, why, why
     if len(full_runs) == 1:
-        return full_runs[0], ""
+        key = full_runs[0]
+        if preferred is not None and key[2] is not None and key[2] != preferred[0]:
+            why = f"n_B = {key[2]} stands in (the only n_B run; {preferred[1]} gives n_B = {preferred[0]}, not run)"
+            return key, why, why
+        return key, "", ""
     n_Bs = sorted({k[2] for k in full_runs if k[2] is not None})
     if not n_Bs:
         own = [k for k in full_runs if k[1] == variant]
         if len(own) == 1:
-            return own[0], ""
-        return full_runs[0], f"{len(full_runs)} configurations differ only in shuffle or variant: the first stands in"
+            return own[0], "", ""
+        why = f"{len(full_runs)} configurations differ only in shuffle or variant: the first stands in"
+        return full_runs[0], why, why
     if preferred is not None and preferred[0] in n_Bs:
         choice, why = preferred
-    else:
-        choice, why = max(n_Bs), "the largest of the sweep" + (
-            f"; {preferred[1]} gives n_B = {preferred[0]}, not run" if preferred is not None else "")
-    key = next(k for k in full_runs if k[2] == choice)
-    return key, f"n_B = {choice} ({why}; sweep {n_Bs})"
+        key = next(k for k in full_runs if k[2] == choice)
+        return key, f"n_B = {choice} ({why}; sweep {n_Bs})", ""
+    choice = max(n_Bs)
+    why = f"n_B = {choice} stands in (the largest of the sweep {n_Bs}; " + (
+        f"{preferred[1]} gives n_B = {preferred[0]}, not run)" if preferred is not None
+        else "no benchmark n_B is set for it: the methods file's benchmark_n_B or the paper's)")
+    return next(k for k in full_runs if k[2] == choice), why, why
 
 
 def _expected(n_expected: int | None, variant_trials: Mapping[str, int], variant: str | None,
@@ -198,16 +219,16 @@ def _expected(n_expected: int | None, variant_trials: Mapping[str, int], variant
 
 def build_results(runs: list[Run], n_expected: int | None, trials_source: str = "",
                   preferred_n_B: Mapping[str, Mapping[str, tuple[int, str]]] | None = None,
-                  baselines: Iterable[str] = (), variant_trials: Mapping[str, int] | None = None,
+                  variant_trials: Mapping[str, int] | None = None,
                   method_trials: Mapping[str, int] | None = None) -> ResultSet:
     """Cells and curves of every dataset in `runs`.
 
     preferred_n_B[dataset][method] = (n_B, where it comes from): the n_B that makes the benchmark
-    cell when a sweep was run (the methods file's benchmark_n_B, else the paper's). baselines: the
-    Mask R-CNN methods; each without a one-epoch run gets an `@one_epoch` cell copied from its
-    benchmark cell, with a note saying so. variant_trials: fewer expected trials per variant
-    ("random_init", "no_shuffle") or for the budget points ("budgets"); method_trials: a method's
-    own trial count where it is not `n_expected`.
+    cell when a sweep was run (the methods file's benchmark_n_B, else the paper's); without it, or
+    when it was not run, the sweep's largest n_B stands in (`Cell.stand_in`). variant_trials: fewer
+    expected trials per variant ("random_init", "no_shuffle") or for the budget points
+    ("budgets"); method_trials: a method's own trial count where it is not `n_expected`. A
+    baseline without a one-epoch run has no `@one_epoch` cell (its multi-epoch run is no stand-in).
     """
     preferred_n_B = preferred_n_B or {}
     variant_trials = dict(variant_trials or {})
@@ -222,22 +243,15 @@ def build_results(runs: list[Run], n_expected: int | None, trials_source: str = 
         cells[dataset], curves[dataset] = {}, {}
         for name, configs in sorted(by_name.items()):
             method, _, variant = name.partition("@")
-            key, note = _pick_benchmark(configs, prefs.get(method), variant or None)
+            key, note, stand_in = _pick_benchmark(configs, prefs.get(method), variant or None)
             own = (method_trials or {}).get(method, n_expected)
             cells[dataset][name] = summarise(name, dataset, configs[key],
                                              _expected(own, variant_trials, variant or None, key[3]),
-                                             _config_dict(key), note)
+                                             _config_dict(key), note, stand_in)
             curve = _curve(dataset, name, configs,
                            lambda k, v=variant or None, n=own: _expected(n, variant_trials, v, k[3]))
             if curve:
                 curves[dataset][name] = curve
-        for baseline in baselines:
-            bench = cells[dataset].get(baseline)
-            one_epoch = f"{baseline}@{ONE_EPOCH_VARIANT}"
-            if bench is not None and one_epoch not in cells[dataset]:
-                cells[dataset][one_epoch] = dataclasses.replace(
-                    bench, name=one_epoch,
-                    note="no one-epoch run: the benchmark run stands in" + (f"; {bench.note}" if bench.note else ""))
     return ResultSet(cells, curves, n_expected, trials_source)
 
 
@@ -276,25 +290,32 @@ def _curve(dataset: str, name: str, configs: dict[tuple, list[Run]],
     points = []
     for key in keys:
         cell = summarise(name, dataset, configs[key], n_expected(key), _config_dict(key))
-        if cell.stat("after_acquisition_s").mean is None and key[3] is not None:
-            # A budget checkpoint without timing rows: its budget is the best time we have.
-            cell.values["after_acquisition_s"] = Stat(float(key[3]), 0.0, 0)
-            cell.note = "time = the budget (no timing rows)"
+        if cell.stat("after_acquisition_s").mean is None:
+            # Its budget is not its time (the clock stops at the first step past it, and the
+            # stored-map pass is not in it): without timing rows the point has no time.
+            cell.note = "no timing rows: no time"
         points.append(cell)
-    return sorted(points, key=lambda c: (c.stat("after_acquisition_s").mean or 0.0,
+    return sorted(points, key=lambda c: (time_of(c, "after_acquisition_s") or 0.0,
                                          c.config["n_B"] or 0, c.config["budget_s"] or 0))
 
 
-def nearest_point(points: list[Cell], seconds: float, key: str) -> Cell | None:
-    """The point of a trade-off curve whose time after acquisition is nearest `seconds`.
+def time_of(cell: Cell, key: str = "after_acquisition_s") -> float | None:
+    """The time a comparison uses: the median over trials (one slow trial on a loaded machine
+    does not move it), or the mean where no median is known (the paper's numbers)."""
+    stat = cell.stat(key)
+    return stat.median if stat.median is not None else stat.mean
 
-    Only points that have both `key` and a time count; ties go to the earlier (shorter) point.
+
+def nearest_point(points: list[Cell], seconds: float, key: str) -> Cell | None:
+    """The point of a trade-off curve whose time after acquisition (`time_of`: its median over
+    trials) is nearest `seconds`.
+
+    Only points that have both `key` and timing rows count; ties go to the earlier (shorter) point.
     """
-    usable = [c for c in points
-              if c.stat(key).mean is not None and c.stat("after_acquisition_s").mean is not None]
+    usable = [c for c in points if c.stat(key).mean is not None and time_of(c) is not None]
     if not usable:
         return None
-    return min(usable, key=lambda c: abs(c.stat("after_acquisition_s").mean - seconds))
+    return min(usable, key=lambda c: abs(time_of(c) - seconds))
 
 
 def stream_point(results: ResultSet, dataset: str, name: str, n_B: int) -> Cell | None:

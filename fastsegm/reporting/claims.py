@@ -2,8 +2,13 @@
 
 The checks name the paper's methods (roles); the report passes the measured cells keyed by role
 (`cells.role_view`). Every verdict is computed from the cells (never typed) and comes with the
-numbers that decided it (named by the measured method). Statuses: "holds", "does not hold",
-"not run" (a cell or value it needs has no data).
+numbers that decided it (named by the measured method) and the fewest trials they rest on (`n`;
+the report prints "n = 1" beside a verdict that rests on one trial, whose spread is unknown).
+Statuses: "holds", "does not hold", "not run" (a cell or value it needs has no data, or the cell
+is a stand-in for a configuration that was not run: `Cell.stand_in`), and "partial": a `highest` or
+`stream` check that holds against the comparators with data while others have none, or a claim
+some of whose checks hold while the others were not run. None of them is ever "holds".
+mAPs are compared by their mean over trials, times by their median (`cells.time_of`).
 """
 
 from __future__ import annotations
@@ -13,26 +18,34 @@ import operator
 from pathlib import Path
 from typing import Any, Mapping
 
-from fastsegm.reporting.cells import VALUE_KEYS, Cell, ResultSet, Stat, nearest_point, stream_point
+from fastsegm.reporting.cells import VALUE_KEYS, Cell, ResultSet, Stat, nearest_point, stream_point, time_of
 from fastsegm.reporting.published import load_yaml_resource
 
-HOLDS, FAILS, NOT_RUN = "holds", "does not hold", "not run"
+HOLDS, FAILS, NOT_RUN, PARTIAL = "holds", "does not hold", "not run", "partial"
 OPERATORS = {">=": operator.ge, ">": operator.gt, "<=": operator.le, "<": operator.lt}
 CHECK_KINDS = ("compare", "within", "highest", "stream")
 
 
+def verdict(status: str, n: int | None) -> str:
+    """A status as the report prints it: "holds (n = 1)" when it rests on a single trial."""
+    return f"{status} (n = 1)" if n == 1 else status
+
+
 @dataclasses.dataclass
 class CheckResult:
-    """One check of a claim: what it compares, its status and the deciding numbers."""
+    """One check of a claim: what it compares, its status, the deciding numbers and the fewest
+    trials of the cells that decided it (None when not run)."""
 
     description: str
     status: str
     numbers: str
+    n: int | None = None
 
 
 @dataclasses.dataclass
 class ClaimResult:
-    """A claim on one dataset: holds if every check holds, does not hold if one fails, else not run."""
+    """A claim on one dataset: does not hold if a check fails, holds if every check holds, not run
+    if no check was decided, else partial."""
 
     claim: str
     text: str
@@ -46,11 +59,23 @@ class ClaimResult:
             return FAILS
         if statuses and all(s == HOLDS for s in statuses):
             return HOLDS
-        return NOT_RUN
+        if all(s == NOT_RUN for s in statuses):
+            return NOT_RUN
+        return PARTIAL
+
+    @property
+    def n(self) -> int | None:
+        """The fewest trials any decided check rests on (None if none was decided)."""
+        counts = [c.n for c in self.checks if c.n is not None]
+        return min(counts) if counts else None
+
+    @property
+    def verdict(self) -> str:
+        return verdict(self.status, self.n)
 
     @property
     def numbers(self) -> str:
-        return "; ".join(f"{c.numbers} [{c.status}]" for c in self.checks)
+        return "; ".join(f"{c.numbers} [{verdict(c.status, c.n)}]" for c in self.checks)
 
 
 def load_claims_spec(path: str | Path | None = None) -> dict[str, Any]:
@@ -131,16 +156,26 @@ def _validated(check: dict[str, Any], label: str) -> dict[str, Any]:
     return check
 
 
+def _is_time(key: str) -> bool:
+    return key.endswith("_s")
+
+
+def _value(cell: Cell, key: str) -> float | None:
+    """What a check compares: a time's median over trials (`time_of`), an mAP's mean."""
+    return time_of(cell, key) if _is_time(key) else cell.stat(key).mean
+
+
 def _fmt(stat: Stat, key: str) -> str:
     if stat.mean is None:
         return "—"
-    unit = " s" if key.endswith("_s") else ""
     spread = f" ± {stat.std:.2f}" if stat.std is not None else ""
-    return f"{stat.mean:.2f}{spread}{unit} (n={stat.n})"
+    if _is_time(key) and stat.median is not None:
+        return f"median {stat.median:.2f} s (mean {stat.mean:.2f}{spread}, n={stat.n})"
+    return f"{stat.mean:.2f}{spread}{' s' if _is_time(key) else ''} (n={stat.n})"
 
 
 def _describe(cell: Cell, key: str) -> str:
-    """"ours mAP50_segm 83.06 ± 0.92 (n_B = 10)", with missing trials and stand-ins flagged."""
+    """"ours mAP50_segm 83.06 ± 0.92 (n=3) (n_B = 10)", with missing trials and loaded phases flagged."""
     extras = []
     if cell.config.get("n_B") is not None:
         extras.append(f"n_B = {cell.config['n_B']}")
@@ -148,10 +183,21 @@ def _describe(cell: Cell, key: str) -> str:
         extras.append(f"budget {cell.config['budget_s']:g} s")
     if cell.missing_trials:
         extras.append(f"n = {cell.trials_label()}")
-    if "stands in" in cell.note:
-        extras.append(cell.note)
+    if _is_time(key) and cell.loaded:
+        extras.append(f"loaded: {', '.join(cell.loaded)}")
     extra = f" ({'; '.join(extras)})" if extras else ""
     return f"{cell.name} {key} {_fmt(cell.stat(key), key)}{extra}"
+
+
+def _usable(cell: Cell | None, name: str, key: str) -> str:
+    """Why `cell` cannot decide a check on `key` ("" when it can)."""
+    if cell is None:
+        return f"no data for {name}"
+    if cell.stand_in:
+        return f"{name} was not run ({cell.stand_in})"
+    if _value(cell, key) is None:
+        return f"no {key} for {name}"
+    return ""
 
 
 def tolerance(spec: Mapping[str, Any], check: Mapping[str, Any], *stats: Stat) -> float:
@@ -166,11 +212,8 @@ def tolerance(spec: Mapping[str, Any], check: Mapping[str, Any], *stats: Stat) -
 
 def _lookup(results: ResultSet, dataset: str, ref: Mapping[str, Any]) -> tuple[Cell | None, str]:
     cell = results.cell(dataset, ref["cell"])
-    if cell is None:
-        return None, f"no data for {ref['cell']}"
-    if cell.stat(ref["value"]).mean is None:
-        return None, f"no {ref['value']} for {ref['cell']}"
-    return cell, ""
+    why = _usable(cell, ref["cell"], ref["value"])
+    return (None, why) if why else (cell, "")
 
 
 def _compare(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Mapping[str, Any]) -> CheckResult:
@@ -187,21 +230,22 @@ def _compare(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: M
     if lcell is None or rcell is None:
         return CheckResult(desc, NOT_RUN, "; ".join(w for w in (why_l, why_r) if w))
     lstat, rstat = lcell.stat(left["value"]), rcell.stat(right["value"])
+    lvalue, rvalue = _value(lcell, left["value"]), _value(rcell, right["value"])
     if isinstance(offset, str):
         tol = tolerance(spec, check, lstat, rstat)
         shift, shift_text = (-tol, f" - tol {tol:.2f}") if offset.startswith("-") else (tol, f" + tol {tol:.2f}")
     else:
         shift, shift_text = float(offset), (f" {'+' if offset >= 0 else '-'} {abs(offset):g}" if offset else "")
-    bound = scale * rstat.mean + shift
-    status = HOLDS if OPERATORS[op](lstat.mean, bound) else FAILS
+    bound = scale * rvalue + shift
+    status = HOLDS if OPERATORS[op](lvalue, bound) else FAILS
     ratio = ""
-    if left["value"].endswith("_s") and right["value"].endswith("_s") and rstat.mean > 0 and lstat.mean > 0:
-        quotient = lstat.mean / rstat.mean
+    if _is_time(left["value"]) and _is_time(right["value"]) and rvalue > 0 and lvalue > 0:
+        quotient = lvalue / rvalue
         ratio = f"; {lcell.name}/{rcell.name} = {quotient:.3f}" + (f" (1/{1 / quotient:.1f})" if quotient < 1 else "")
     result = f" = {bound:.2f}" if scale != 1 or shift else ""
     numbers = (f"{_describe(lcell, left['value'])} {op} {scale_text}{_describe(rcell, right['value'])}"
                f"{shift_text}{result}{ratio}")
-    return CheckResult(desc, status, numbers)
+    return CheckResult(desc, status, numbers, min(lstat.n, rstat.n))
 
 
 def _within(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Mapping[str, Any]) -> CheckResult:
@@ -213,10 +257,10 @@ def _within(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Ma
         return CheckResult(desc, NOT_RUN, "; ".join(w for w in (why_l, why_r) if w))
     lstat, rstat = lcell.stat(left["value"]), rcell.stat(right["value"])
     tol = tolerance(spec, check, lstat, rstat)
-    gap = abs(lstat.mean - rstat.mean)
+    gap = abs(_value(lcell, left["value"]) - _value(rcell, right["value"]))
     numbers = (f"|{_describe(lcell, left['value'])} - {_describe(rcell, right['value'])}| = {gap:.2f}"
                f" vs tol {tol:.2f}")
-    return CheckResult(desc, HOLDS if gap <= tol else FAILS, numbers)
+    return CheckResult(desc, HOLDS if gap <= tol else FAILS, numbers, min(lstat.n, rstat.n))
 
 
 def _highest(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Mapping[str, Any]) -> CheckResult:
@@ -224,26 +268,28 @@ def _highest(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: M
     desc = f"{check['cell']}.{key} {op} every other of {', '.join(check['among'])}"
     cell, why = _lookup(results, dataset, {"cell": check["cell"], "value": key})
     others = {name: results.cell(dataset, name) for name in check["among"] if name != check["cell"]}
-    present = [c for c in others.values() if c is not None and c.stat(key).mean is not None]
-    absent = [n for n, c in others.items() if c is None or c.stat(key).mean is None]
+    present = [c for n, c in others.items() if not _usable(c, n, key)]
+    absent = [_usable(c, n, key) for n, c in others.items() if _usable(c, n, key)]
     if cell is None or not present:
-        return CheckResult(desc, NOT_RUN, why or "no other method has data")
-    best = max(present, key=lambda c: c.stat(key).mean)
-    status = HOLDS if OPERATORS[op](cell.stat(key).mean, best.stat(key).mean) else FAILS
+        return CheckResult(desc, NOT_RUN, why or "no other method has data: " + "; ".join(absent))
+    best = max(present, key=lambda c: _value(c, key))
+    held = OPERATORS[op](_value(cell, key), _value(best, key))
+    # Beaten by one comparator is decisive; beating those with data says nothing of the others.
+    status = FAILS if not held else PARTIAL if absent else HOLDS
     numbers = f"{_describe(cell, key)} {op} best other {_describe(best, key)}"
     if absent:
-        numbers += f" (no data: {', '.join(absent)})"
-    return CheckResult(desc, status, numbers)
+        numbers += f" (undecided against the others: {'; '.join(absent)})"
+    return CheckResult(desc, status, numbers, min(c.stat(key).n for c in (cell, *present)))
 
 
 def _stream(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Mapping[str, Any]) -> CheckResult:
     key, op, n_B = check["value"], check["op"], check["n_B"]
     desc = f"{check['cell']}.{key} at n_B = {n_B} {op} each baseline at the nearest budget"
     point = stream_point(results, dataset, check["cell"], n_B)
-    if point is None or point.stat(key).mean is None or point.stat("after_acquisition_s").mean is None:
+    if point is None or point.stat(key).mean is None or time_of(point) is None:
         return CheckResult(desc, NOT_RUN, f"no {check['cell']} run at n_B = {n_B} with {key} and timings")
-    t = point.stat("after_acquisition_s").mean
-    parts, failed, absent = [], False, []
+    t = time_of(point)
+    parts, failed, absent, counts = [], False, [], [point.stat(key).n]
     for baseline in check["baselines"]:
         near = nearest_point(results.curves.get(dataset, {}).get(baseline, []), t, key)
         if near is None:
@@ -251,17 +297,22 @@ def _stream(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Ma
             continue
         ok = OPERATORS[op](point.stat(key).mean, near.stat(key).mean)
         failed |= not ok
+        counts.append(near.stat(key).n)
         budget = near.config.get("budget_s")
         where = f"budget {budget:g} s, " if budget is not None else ""
-        parts.append(f"{baseline} ({where}{near.stat('after_acquisition_s').mean:.1f} s): "
+        loaded = f", loaded: {', '.join(near.loaded)}" if near.loaded else ""
+        parts.append(f"{baseline} ({where}median {time_of(near):.1f} s{loaded}): "
                      f"{_fmt(near.stat(key), key)}{'' if ok else ' (not exceeded)'}")
     if not parts:
-        return CheckResult(desc, NOT_RUN, f"no baseline has a trade-off curve ({', '.join(absent)})")
-    numbers = (f"{check['cell']} n_B = {n_B} at {t:.1f} s after acquisition: {_fmt(point.stat(key), key)} "
-               f"{op} " + "; ".join(parts))
+        return CheckResult(desc, NOT_RUN, "no baseline has a trade-off point with timings "
+                                          f"({', '.join(absent)})")
+    loaded = f", loaded: {', '.join(point.loaded)}" if point.loaded else ""
+    numbers = (f"{check['cell']} n_B = {n_B} at a median {t:.1f} s after acquisition{loaded}: "
+               f"{_fmt(point.stat(key), key)} {op} " + "; ".join(parts))
     if absent:
-        numbers += f" (no curve: {', '.join(absent)})"
-    return CheckResult(desc, FAILS if failed else HOLDS, numbers)
+        numbers += f" (undecided against {', '.join(absent)}: no trade-off point with timings)"
+    status = FAILS if failed else PARTIAL if absent else HOLDS
+    return CheckResult(desc, status, numbers, min(counts))
 
 
 _CHECKERS = {"compare": _compare, "within": _within, "highest": _highest, "stream": _stream}

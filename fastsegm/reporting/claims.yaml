@@ -12,11 +12,14 @@
 # Check kinds:
 #   compare: left.value OP scale * right.value + offset   (offset: a number, "tol" or "-tol")
 #   within:  |left.value - right.value| <= tol
-#   highest: cell.value OP the largest value among `among` (cells without data are skipped; at least one needed)
+#   highest: cell.value OP the largest value among `among`; "partial" while some of them have no data
 #   stream:  at the time after acquisition of `cell` run with n_B = `n_B`, cell.value OP the value of each
-#            baseline's trade-off point nearest in time (baselines without a curve are skipped; one needed)
+#            baseline's trade-off point nearest in time; "partial" while a baseline has no timed point
 #   for_each: repeat the check with {method} replaced by each name.
-# A claim holds when all its checks hold, does not hold when one fails, and is "not run" otherwise.
+# mAPs are compared by their mean over trials, times by their median. A cell that stands in for a
+# configuration that was not run (the largest n_B or budget filling the benchmark row) decides nothing.
+# A claim holds when all its checks hold, does not hold when one fails, is "not run" when no check
+# was decided, and "partial" otherwise. A verdict resting on one trial is printed with "n = 1".
 
 tolerance:
   floor: 1.0            # points; tol = max(floor, the larger std of the two cells compared)

@@ -99,7 +99,7 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     else:
         n_expected, source = expected_trials(collected.provenance, runs, trials)
     datasets = sorted({r.meta["dataset"] for r in runs})
-    measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published), methods.baselines,
+    measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published),
                              methods.variant_trials, {m.name: m.trials for m in methods.methods if m.trials})
     paper = published_results(published)
 
@@ -131,8 +131,9 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
 
     claims = evaluate_claims(role_view(measured, methods.role_cell, methods.sort_key), spec, datasets)
     paper_claims = evaluate_claims(paper, spec)
-    claim_rows = [{"dataset": c.dataset, "claim": c.claim, "status": c.status, "check": k.description,
-                   "check_status": k.status, "numbers": k.numbers} for c in claims for k in c.checks]
+    claim_rows = [{"dataset": c.dataset, "claim": c.claim, "status": c.status, "trials": c.n,
+                   "check": k.description, "check_status": k.status, "check_trials": k.n, "numbers": k.numbers}
+                  for c in claims for k in c.checks]
     write_text(out / "claims.csv", to_csv(Table("claims", "", [], [], claim_rows)))
     files.append("claims.csv")
     report = Report(out, run, collected, methods, measured, published, claims, paper_claims, tables,
@@ -142,12 +143,17 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
 
 
 def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
-    paper_status = {(c.dataset, c.claim): c.status for c in report.paper_claims}
+    paper_status = {(c.dataset, c.claim): c.verdict for c in report.paper_claims}
     tol = spec["tolerance"]
     lines = ["## Claims", "",
              f"The paper's claims, decided from this run's numbers with the checks of `{spec['where']}`, "
              f"each on the methods that play the paper's ones (protocols with the {PAPER_HEAD} head, the baselines); "
-             f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}). "
+             f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}); "
+             "mAPs are compared by their mean over trials, times by their median. A row that stands in for a "
+             "configuration that was not run (the largest n_B or budget in the benchmark row) decides no claim: its "
+             "checks are *not run*. *partial*: what could be checked holds, but a comparator (or a check) has no "
+             "data, so the claim is not established. *n = 1*: the verdict rests on a single trial, whose spread is "
+             "unknown (std 0, so tol is the floor alone). "
              "The last column gives the verdict of the same checks on the paper's numbers of the real counterpart.", ""]
     for claim in spec["claims"]:
         lines.append(f"- **Claim {claim['id']}.** {claim['text']}")
@@ -155,7 +161,7 @@ def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
         real = paper_dataset(report.published, dataset)
         rows = []
         for c in (c for c in report.claims if c.dataset == dataset):
-            rows.append([c.claim, c.status, c.numbers, paper_status.get((real, c.claim), "—")])
+            rows.append([c.claim, c.verdict, c.numbers, paper_status.get((real, c.claim), "—")])
         table = Table(f"claims_{dataset}", "", ["Claim", "Status", "Deciding numbers", "On the paper's numbers"],
                       rows, [])
         lines += ["", f"### {dataset}" + (f" (paper counterpart: {real})" if real and real != dataset else ""), "",
@@ -198,7 +204,7 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
              f"{len(report.collected.provenance)} provenance records. Every number below is read from those files.", ""]
     lines += ["## Summary of the claims", ""]
     ids = [c["id"] for c in spec["claims"]]
-    summary = [[d] + [next(c.status for c in report.claims if c.dataset == d and c.claim == i) for i in ids]
+    summary = [[d] + [next(c.verdict for c in report.claims if c.dataset == d and c.claim == i) for i in ids]
                for d in datasets]
     lines += [to_markdown(Table("summary", "", ["Dataset"] + [f"Claim {i}" for i in ids], summary, [])).rstrip(), ""]
 

@@ -20,7 +20,6 @@ from fastsegm.reporting.tables import format_stat
 from fastsegm.timing import ACQUISITION_PHASES, LOADED_CPU_FRACTION, PASS_PHASES, PHASES
 
 CONFIG_FIELDS = ("method", "head", "variant", "n_B", "budget_s", "shuffle")
-PHASE_ORDER = PHASES
 LOADED_NOTE = (f"Loaded: the process ran on a CPU for under {LOADED_CPU_FRACTION:g} of the phase's wall time "
                f"(CPU / (wall × threads) < {LOADED_CPU_FRACTION:g} / threads), which CPU-bound work on an idle "
                "machine never does: other jobs shared its cores (or it waited for the disk), and its time is "
@@ -56,7 +55,7 @@ def phase_table(runs: list[Run], n_expected: int | None, methods: MethodTable) -
         phases: list[str] = []
         for run in group:
             phases.extend(p for p in run.phases if p not in phases)
-        phases.sort(key=lambda p: (PHASE_ORDER.index(p) if p in PHASE_ORDER else len(PHASE_ORDER), p))
+        phases.sort(key=PHASES.index)  # every phase is in PHASES (collect checks it)
         for phase in phases:
             present = [run for run in group if phase in run.phases]
             stat = Stat.of(run.phases[phase] for run in present)

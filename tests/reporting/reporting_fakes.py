@@ -108,14 +108,15 @@ def write_published_results(root: Path, published: dict[str, Any], dataset_names
 
 
 def cell(name: str, dataset: str = "ycbv", std: float | None = 0.5, n: int = 3, n_expected: int = 3,
-         config: dict | None = None, **means: float) -> Cell:
-    """A Cell with the given means (mAPs in percent, train_time_s, after_acquisition_s) and one std."""
+         config: dict | None = None, stand_in: str = "", **means: float | Stat) -> Cell:
+    """A Cell with the given means (mAPs in percent, train_time_s, after_acquisition_s) and one std
+    (a Stat given as a value is kept as it is); stand_in: see `Cell.stand_in`."""
     values = {key: Stat(None, None, 0) for key in VALUE_KEYS}
     for key, mean in means.items():
-        values[key] = Stat(float(mean), std, n)
+        values[key] = mean if isinstance(mean, Stat) else Stat(float(mean), std, n)
     cfg = {"method": name.split("@")[0], "variant": None, "n_B": None, "budget_s": None, "shuffle": None}
     cfg.update(config or {})
-    return Cell(name, dataset, values, tuple(range(n)), n_expected, cfg)
+    return Cell(name, dataset, values, tuple(range(n)), n_expected, cfg, stand_in=stand_in)
 
 
 def resultset(cells: Iterable[Cell], curves: dict[str, list[Cell]] | None = None, dataset: str = "ycbv") -> ResultSet:

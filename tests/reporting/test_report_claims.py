@@ -2,7 +2,8 @@
 
 import pytest
 
-from fastsegm.reporting.claims import FAILS, HOLDS, NOT_RUN, evaluate_claims, load_claims_spec
+from fastsegm.reporting.claims import FAILS, HOLDS, NOT_RUN, PARTIAL, evaluate_claims, load_claims_spec
+from fastsegm.reporting.cells import Stat
 from fastsegm.reporting.published import load_published, published_results
 from reporting_fakes import cell, resultset
 
@@ -30,9 +31,14 @@ def test_claim_1(ours, ol, status):
     assert _claim(results, "1").status == status
 
 
+EVERY_OTHER = {"ours": 83.0, "ours_serial": 84.0, "oos": 75.0, "output_layers": 80.0, "store_features": 79.0}
+
+
 @pytest.mark.parametrize("full, others, ratio_ok, status", [
-    (90.0, {"ours": 83.0, "ours_serial": 84.0, "oos": 75.0}, True, HOLDS),
-    (83.5, {"ours": 83.0, "ours_serial": 84.0, "oos": 75.0}, True, FAILS),
+    (90.0, dict(EVERY_OTHER), True, HOLDS),
+    (83.5, dict(EVERY_OTHER), True, FAILS),
+    (90.0, {"ours": 83.0, "ours_serial": 84.0, "oos": 75.0}, True, PARTIAL),  # two baselines without data
+    (83.5, {"ours": 83.0, "ours_serial": 84.0}, True, FAILS),                  # beaten by one with data
     (90.0, {"ours": 83.0}, False, FAILS),
 ])
 def test_claim_2(full, others, ratio_ok, status):
@@ -44,6 +50,14 @@ def test_claim_2(full, others, ratio_ok, status):
 def test_claim_2_needs_another_method():
     claim = _claim(resultset([_seg("full", 90.0, 1000.0)]), "2")
     assert claim.status == NOT_RUN and claim.checks[0].status == NOT_RUN
+
+
+def test_highest_against_one_comparator_is_partial_never_holds():
+    """Full above Ours alone says nothing of the four others: partial, and the claim too."""
+    claim = _claim(resultset([_seg("full", 90.0, 1000.0), _seg("ours", 83.0, 100.0)]), "2")
+    highest, ratio = claim.checks
+    assert highest.status == PARTIAL and ratio.status == HOLDS and claim.status == PARTIAL
+    assert "undecided against the others: no data for ours_serial; no data for oos" in highest.numbers
 
 
 @pytest.mark.parametrize("ours, oos, std, status", [
@@ -73,15 +87,64 @@ def _stream_results(full_segm_near, full_segm_far=95.0):
     full_pts = [cell("full", mAP50_segm=full_segm_near, after_acquisition_s=25.0, config={"budget_s": 25.0}),
                 cell("full", mAP50_segm=full_segm_far, after_acquisition_s=400.0, config={"budget_s": 400.0})]
     ol_pts = [cell("output_layers", mAP50_segm=30.0, after_acquisition_s=15.0, config={"budget_s": 15.0})]
-    return resultset([], {"ours": ours_pts, "full": full_pts, "output_layers": ol_pts})
+    sf_pts = [cell("store_features", mAP50_segm=40.0, after_acquisition_s=22.0, config={"budget_s": 20.0})]
+    return resultset([], {"ours": ours_pts, "full": full_pts, "output_layers": ol_pts, "store_features": sf_pts})
 
 
 def test_claim_5_compares_with_the_nearest_budget_both_ways():
     holds = _claim(_stream_results(50.0), "5")
     assert holds.status == HOLDS
-    assert "full (budget 25 s, 25.0 s): 50.00" in holds.numbers
-    assert "output_layers (budget 15 s, 15.0 s)" in holds.numbers
+    assert "full (budget 25 s, median 25.0 s): 50.00" in holds.numbers
+    assert "output_layers (budget 15 s, median 15.0 s)" in holds.numbers
     assert _claim(_stream_results(81.0), "5").status == FAILS
+
+
+def test_claim_5_against_one_baseline_is_partial_never_holds():
+    results = _stream_results(50.0)
+    del results.curves["ycbv"]["output_layers"], results.curves["ycbv"]["store_features"]
+    claim = _claim(results, "5")
+    assert claim.status == PARTIAL and claim.checks[0].status == PARTIAL
+    assert "undecided against output_layers, store_features" in claim.numbers
+    results.curves["ycbv"]["full"][0] = cell("full", mAP50_segm=81.0, after_acquisition_s=25.0,
+                                             config={"budget_s": 25.0})
+    assert _claim(results, "5").status == FAILS  # beaten by the one baseline with data: decided
+
+
+def test_claim_5_skips_a_budget_point_without_timing_rows():
+    """The point has no time (its budget is not its time): the nearest timed point decides."""
+    results = _stream_results(50.0)
+    results.curves["ycbv"]["full"][0] = cell("full", mAP50_segm=10.0, config={"budget_s": 20.0})
+    claim = _claim(results, "5")
+    assert "full (budget 400 s" in claim.numbers and claim.status == FAILS  # 80 < 95 at 400 s
+
+
+def test_times_are_compared_by_their_median():
+    """Claim 1's time check: Ours' median 100 s is 1/10 of output layers' although one trial took 900 s."""
+    ours = cell("ours", mAP50_segm=80.0, train_time_s=Stat(366.7, 377.1, 3, 100.0), std=0.5)
+    ol = cell("output_layers", mAP50_segm=82.0, train_time_s=1000.0, std=0.5)
+    claim = _claim(resultset([ours, ol]), "1")
+    assert claim.status == HOLDS and "median 100.00 s (mean 366.70" in claim.numbers
+
+
+def test_a_verdict_on_one_trial_says_n_1():
+    one = [cell("ours", mAP50_segm=80.0, train_time_s=100.0, n=1),
+           cell("output_layers", mAP50_segm=82.0, train_time_s=1000.0, n=1)]
+    claim = _claim(resultset(one), "1")
+    assert claim.status == HOLDS and claim.n == 1 and claim.verdict == "holds (n = 1)"
+    assert claim.numbers.endswith("[holds (n = 1)]")
+    three = _claim(resultset([_seg("ours", 80.0, 100.0), _seg("output_layers", 82.0, 1000.0)]), "1")
+    assert three.n == 3 and three.verdict == "holds"
+
+
+def test_a_stand_in_cell_decides_nothing():
+    """Ours' benchmark row filled by the sweep's largest n_B: claim 1 is not run, not held."""
+    ours = cell("ours", mAP50_segm=80.0, train_time_s=100.0,
+                stand_in="n_B = 15 stands in (the largest of the sweep [2, 15]; ...)")
+    claim = _claim(resultset([ours, _seg("output_layers", 82.0, 1000.0)]), "1")
+    assert claim.status == NOT_RUN and "ours was not run (n_B = 15 stands in" in claim.numbers
+    full = cell("full", mAP50_segm=90.0, train_time_s=1000.0, stand_in="the largest budget (60 s) stands in")
+    claim = _claim(resultset([full, *(_seg(name, value) for name, value in EVERY_OTHER.items())]), "2")
+    assert {c.status for c in claim.checks} == {NOT_RUN}
 
 
 def test_claim_5_not_run_without_n_B_2_or_baseline_curves():
@@ -89,7 +152,8 @@ def test_claim_5_not_run_without_n_B_2_or_baseline_curves():
     results.curves["ycbv"]["ours"] = results.curves["ycbv"]["ours"][1:]
     assert _claim(results, "5").status == NOT_RUN
     results = _stream_results(50.0)
-    del results.curves["ycbv"]["full"], results.curves["ycbv"]["output_layers"]
+    for baseline in ("full", "output_layers", "store_features"):
+        del results.curves["ycbv"][baseline]
     assert _claim(results, "5").status == NOT_RUN
 
 
@@ -122,14 +186,19 @@ def test_published_numbers_satisfy_claims_1_to_5_and_the_baseline_half_of_6():
     claims = evaluate_claims(published_results(load_published()), SPEC)
     status = {(c.dataset, c.claim): c for c in claims}
     for dataset in ("ycbv", "ho3d"):
-        for claim_id in ("1", "2", "3", "4"):
+        for claim_id in ("1", "3", "4"):
             assert status[(dataset, claim_id)].status == HOLDS, (dataset, claim_id, status[(dataset, claim_id)].numbers)
+        # The paper gives no store-features mAP: full above every method it reports, undecided on that one.
+        two = status[(dataset, "2")]
+        assert two.status == PARTIAL and [c.status for c in two.checks] == [PARTIAL, HOLDS]
+        assert "no data for store_features" in two.numbers
         six = status[(dataset, "6")]
         baseline_checks = [c for c in six.checks if "@no_shuffle" in c.description and "ours" not in c.description]
         assert len(baseline_checks) == 2 and all(c.status == HOLDS for c in baseline_checks)
-        assert six.status == NOT_RUN  # the paper has no Ours run without the Stage-2 shuffle
+        assert six.status == PARTIAL  # the paper has no Ours run without the Stage-2 shuffle
         assert status[(dataset, "7")].status == NOT_RUN
-    assert status[("ycbv", "5")].status == HOLDS  # ~82.2 vs ~53.9 for full at ~20 s
+    # ~82.2 vs ~53.9 for full at ~20 s; the paper reads no stream number off the other baselines.
+    assert status[("ycbv", "5")].status == PARTIAL and "undecided against output_layers" in status[("ycbv", "5")].numbers
     assert status[("ho3d", "5")].status == NOT_RUN  # the paper writes no HO-3D stream numbers
     assert "83.06" in status[("ycbv", "1")].numbers and "81.70" in status[("ycbv", "1")].numbers
 

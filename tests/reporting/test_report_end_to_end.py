@@ -5,7 +5,7 @@ import json
 import pytest
 
 from fastsegm.cli import main
-from fastsegm.reporting.claims import HOLDS, NOT_RUN
+from fastsegm.reporting.claims import HOLDS, NOT_RUN, PARTIAL
 from fastsegm.reporting.published import load_published
 from fastsegm.reporting.report import build_report
 from fastsegm.reporting.tidy import load_tables, tabulate
@@ -36,14 +36,16 @@ def paper_report(tmp_path_factory):
 def test_report_on_the_papers_numbers_finds_claims_1_to_5_holding(paper_report):
     report, _ = paper_report
     status = {(c.dataset, c.claim): c for c in report.claims}
-    for claim_id in ("1", "2", "3", "4", "5"):
-        assert status[("ycbv", claim_id)].status == HOLDS, status[("ycbv", claim_id)].numbers
-    for claim_id in ("1", "2", "3", "4"):
-        assert status[("ho3d", claim_id)].status == HOLDS, status[("ho3d", claim_id)].numbers
     for dataset in ("ycbv", "ho3d"):
+        for claim_id in ("1", "3", "4"):
+            assert status[(dataset, claim_id)].status == HOLDS, status[(dataset, claim_id)].numbers
+        # The paper reports no store-features mAP and reads the stream setting off full alone: what
+        # it reports holds, and the rest is undecided, never held.
+        assert status[(dataset, "2")].status == PARTIAL, status[(dataset, "2")].numbers
         six = status[(dataset, "6")]
-        assert [c.status for c in six.checks] == [HOLDS, HOLDS, NOT_RUN]
+        assert [c.status for c in six.checks] == [HOLDS, HOLDS, NOT_RUN] and six.status == PARTIAL
         assert status[(dataset, "7")].status == NOT_RUN
+    assert status[("ycbv", "5")].status == PARTIAL, status[("ycbv", "5")].numbers
     # Ours' benchmark row is the paper's n_B out of the sweep, with the paper's mean and std.
     ours = report.measured.cell("ycbv", "ours")
     assert ours.config["n_B"] == 10 and "the paper's setting" in ours.note

@@ -72,11 +72,14 @@ def test_another_head_is_in_every_table_but_never_changes_a_claim(tmp_path):
     """ours_ridge (protocol ours, head ridge) beats every method here; the claims must not notice."""
     root = tmp_path / "results"
     base = RunMeta(run="tiny", dataset="synth_ycbv", seed=0, shuffle=True)
-    values = {("full", None): 90.0, ("output_layers", None): 80.0, ("ours", "falkon"): 82.0,
-              ("ours_serial", "falkon"): 81.0, ("oos", "falkon"): 70.0, ("ours_ridge", "ridge"): 97.0}
+    values = {("full", None): 90.0, ("output_layers", None): 80.0, ("store_features", None): 79.0,
+              ("ours", "falkon"): 82.0, ("ours_serial", "falkon"): 81.0, ("oos", "falkon"): 70.0,
+              ("ours_ridge", "ridge"): 97.0}
     for trial in range(3):
         for (method, head), segm in values.items():
-            meta = base.replace(method=method, head=head, trial=trial, n_B=10 if head else None)
+            # The paper's n_B of each protocol on YCB-Video: any other would only stand in for it.
+            n_B = {"ours_serial": 8, "oos": 15}.get(method, 10) if head else None
+            meta = base.replace(method=method, head=head, trial=trial, n_B=n_B)
             metrics_file(root, meta, {"mAP50_segm": segm + trial})
     # The random-init control: the normal run name, variant random_init.
     metrics_file(root, base.replace(method="ours", head="falkon", trial=0, n_B=10, variant="random_init"),

@@ -93,6 +93,7 @@ def test_missing_trial_is_reported_not_averaged_away(tmp_path):
     results = build_results(runs, n, source)
     ours = results.cell("synth_ycbv", "ours")
     assert ours.config["n_B"] == 10 and "largest" in ours.note
+    assert "no benchmark n_B is set" in ours.stand_in  # no claim is decided on it
     assert ours.trials == (0, 1) and ours.missing_trials == (2,)
     assert ours.trials_label() == "2 of 3 (missing trial 2)"
     assert ours.stat("mAP50_segm").mean == pytest.approx(60.5) and ours.stat("mAP50_segm").n == 2
@@ -107,11 +108,16 @@ def test_benchmark_n_B_is_the_preferred_one_when_it_was_run(tmp_path):
     results = build_results(runs, 3, "", {"synth_ycbv": {"ours": (5, "the methods file's benchmark_n_B")}})
     ours = results.cell("synth_ycbv", "ours")
     assert ours.config["n_B"] == 5 and "the methods file's benchmark_n_B" in ours.note
-    assert ours.stat("mAP50_segm").mean == pytest.approx(56.0)
-    # Preferred but not run: the largest stands in, and the note says so.
+    assert ours.stat("mAP50_segm").mean == pytest.approx(56.0) and ours.stand_in == ""
+    # Preferred but not run: the largest fills the row, marked as a stand-in, and the note says so.
     results = build_results(runs, 3, "", {"synth_ycbv": {"ours": (7, "the paper's setting")}})
     ours = results.cell("synth_ycbv", "ours")
     assert ours.config["n_B"] == 10 and "the paper's setting gives n_B = 7, not run" in ours.note
+    assert ours.stand_in == ours.note and "stands in" in ours.stand_in
+    # One n_B run, not the benchmark one: a stand-in too (the paper's 10, say, against a run at 2).
+    single = build_results([r for r in runs if r.meta["n_B"] == 2], 3, "",
+                           {"synth_ycbv": {"ours": (10, "the paper's setting")}}).cell("synth_ycbv", "ours")
+    assert single.config["n_B"] == 2 and "the only n_B run; the paper's setting gives n_B = 10" in single.stand_in
 
 
 def test_head_is_part_of_the_join(tmp_path):
@@ -144,16 +150,38 @@ def test_baseline_cells_budget_curve_and_ablation_names(tmp_path):
         for budget, value in ((10.0, 20.0), (60.0, 70.0)):
             metrics_file(tmp_path, m.replace(budget_s=budget), {"mAP50_segm": value})
         metrics_file(tmp_path, m.replace(shuffle=False, variant="one_epoch"), {"mAP50_segm": 30.0})
-    results = build_results(_runs(tmp_path), 2, "", baselines={"full"})
+    results = build_results(_runs(tmp_path), 2, "")
     cells = results.cells["d"]
-    assert set(cells) == {"full", "full@no_shuffle", "full@one_epoch"}
-    assert cells["full"].stat("mAP50_segm").mean == 90.0
+    # No one-epoch run: no `full@one_epoch` cell (the 3-epoch run is not one), so claim 6 is not run.
+    assert set(cells) == {"full", "full@no_shuffle"}
+    assert cells["full"].stat("mAP50_segm").mean == 90.0 and cells["full"].stand_in == ""
     assert cells["full@no_shuffle"].stat("mAP50_segm").mean == 30.0
-    assert "benchmark run stands in" in cells["full@one_epoch"].note
     curve = results.curves["d"]["full"]
     assert [p.config["budget_s"] for p in curve] == [10.0, 60.0]
-    # No timing rows: the budget is the time, and the point says so.
-    assert curve[0].stat("after_acquisition_s").mean == 10.0 and "budget" in curve[0].note
+    # No timing rows: no time (the budget is not the time), and the point says so.
+    assert curve[0].stat("after_acquisition_s").mean is None and "no timing rows" in curve[0].note
+
+
+def test_only_budget_runs_fill_the_benchmark_row_as_a_stand_in(tmp_path):
+    meta = RunMeta(run="t", dataset="d", method="full", seed=1, shuffle=True, trial=0)
+    for budget, value in ((10.0, 20.0), (60.0, 70.0)):
+        metrics_file(tmp_path, meta.replace(budget_s=budget), {"mAP50_segm": value})
+    full = build_results(_runs(tmp_path), 1, "").cells["d"]["full"]
+    assert full.config["budget_s"] == 60.0 and "the largest budget (60 s) stands in" in full.stand_in
+
+
+def test_a_budget_point_with_timing_rows_has_its_median_time(tmp_path):
+    from fastsegm.reporting.cells import time_of
+
+    meta = RunMeta(run="t", dataset="d", method="full", seed=1, shuffle=True, budget_s=10.0)
+    rows = []
+    for trial, seconds in enumerate((10.5, 11.0, 30.0)):  # one slow trial
+        metrics_file(tmp_path, meta.replace(trial=trial), {"mAP50_segm": 20.0})
+        rows.append(timing_row(meta.replace(trial=trial), "finetune", seconds))
+    write_timing_csv(tmp_path / "t.csv", rows)
+    (point,) = build_results(_runs(tmp_path), 3, "").curves["d"]["full"]
+    assert point.stat("after_acquisition_s").mean == pytest.approx(17.1667, abs=1e-3)
+    assert time_of(point) == 11.0 and point.note == ""
 
 
 def test_a_no_shuffle_run_and_its_one_epoch_snapshot_share_a_cell(tmp_path):
@@ -161,7 +189,7 @@ def test_a_no_shuffle_run_and_its_one_epoch_snapshot_share_a_cell(tmp_path):
     metrics_file(tmp_path, meta.replace(variant="no_shuffle", shuffle=False), {"mAP50_segm": 30.0})
     metrics_file(tmp_path, meta.replace(variant="one_epoch", shuffle=False), {"mAP50_segm": 29.0})
     metrics_file(tmp_path, meta.replace(variant="one_epoch", shuffle=True), {"mAP50_segm": 80.0})
-    cells = build_results(_runs(tmp_path), 1, "", baselines={"full"}).cells["d"]
+    cells = build_results(_runs(tmp_path), 1, "").cells["d"]
     assert set(cells) == {"full@no_shuffle", "full@one_epoch"}
     assert cells["full@no_shuffle"].stat("mAP50_segm").mean == 30.0 and cells["full@no_shuffle"].note == ""
     assert cells["full@one_epoch"].stat("mAP50_segm").mean == 80.0

@@ -79,8 +79,7 @@ def _results(tmp_path, trials=3, skip=()):
             rows.append(timing_row(meta, "finetune" if method != "ours" else "rpn", 100.0 * (trial + 1)))
     write_timing_csv(tmp_path / "t.csv", rows)
     got = collect(tmp_path)
-    return build_results(join_runs(got.metrics, got.timings), trials, "test",
-                         baselines={"full", "output_layers", "store_features"})
+    return build_results(join_runs(got.metrics, got.timings), trials, "test")
 
 
 def _table(tables, name):
@@ -131,9 +130,8 @@ def test_shuffling_table_rows_and_labels(tmp_path, methods):
     assert labels == ["1 epoch: Mask R-CNN (full)", "1 epoch: Mask R-CNN (output layers)",
                       "1 epoch, no shuffling: Mask R-CNN (full)", "1 epoch, no shuffling: Mask R-CNN (output layers)",
                       "Ours", "Ours (no Stage-2 shuffle)"]
-    # No one-epoch run: the benchmark run stands in, and the table says so.
-    assert tab.records[0]["mAP50_segm_mean"] == pytest.approx(91.0)
-    assert "stands in" in tab.records[0]["note"]
+    # No one-epoch run: the row shows '—' (the multi-epoch run does not stand in for it).
+    assert tab.records[0]["mAP50_segm_mean"] is None and tab.rows[0][2:] == ["—"] * 7
     assert tab.records[1 * 2 + 2]["source"] == "this run" and tab.rows[4][2:] == ["—"] * 7
 
 
