@@ -7,23 +7,23 @@ the report prints "n = 1" beside a verdict that rests on one trial, whose spread
 Statuses: "holds", "does not hold", "not run" (a cell or value it needs has no data, or the cell
 is a stand-in for a configuration that was not run: `Cell.stand_in`), and "partial": a `highest` or
 `stream` check that holds against the comparators with data while others have none, or a claim
-some of whose checks hold while the others were not run. None of them is ever "holds".
+some of whose checks hold while the others were not run. A stand-in or a missing comparator
+never gives "holds". The spec is read by `claims_spec` (re-exported here: `load_claims_spec`).
 mAPs are compared by their mean over trials, times by their median (`cells.time_of`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import operator
-from pathlib import Path
 from typing import Any, Mapping
 
-from fastsegm.reporting.cells import VALUE_KEYS, Cell, ResultSet, Stat, nearest_point, stream_point, time_of
-from fastsegm.reporting.published import load_yaml_resource
+from fastsegm.reporting.cells import Cell, ResultSet, Stat, nearest_point, stream_point, time_of
+from fastsegm.reporting.claims_spec import OPERATORS, load_claims_spec
+
+__all__ = ["CheckResult", "ClaimResult", "FAILS", "HOLDS", "NOT_RUN", "PARTIAL", "evaluate_claims",
+           "load_claims_spec", "tolerance", "verdict"]
 
 HOLDS, FAILS, NOT_RUN, PARTIAL = "holds", "does not hold", "not run", "partial"
-OPERATORS = {">=": operator.ge, ">": operator.gt, "<=": operator.le, "<": operator.lt}
-CHECK_KINDS = ("compare", "within", "highest", "stream")
 
 
 def verdict(status: str, n: int | None) -> str:
@@ -76,84 +76,6 @@ class ClaimResult:
     @property
     def numbers(self) -> str:
         return "; ".join(f"{c.numbers} [{verdict(c.status, c.n)}]" for c in self.checks)
-
-
-def load_claims_spec(path: str | Path | None = None) -> dict[str, Any]:
-    """The claims spec (the package's claims.yaml by default), checked and with for_each expanded.
-
-    Raises ValueError naming the claim and check when a kind, operator, value or cell is malformed.
-    """
-    data, where = load_yaml_resource(path, "claims.yaml")
-    tol = data.get("tolerance", {})
-    if not isinstance(tol, Mapping) or not isinstance(tol.get("floor", 1.0), (int, float)) \
-            or tol.get("std", "larger") not in ("larger", "none"):
-        raise ValueError(f"{where}: tolerance must be {{floor: number, std: larger|none}}, got {tol!r}")
-    claims = data.get("claims")
-    if not isinstance(claims, list) or not claims:
-        raise ValueError(f"{where}: 'claims' must be a non-empty list")
-    spec = {"tolerance": {"floor": float(tol.get("floor", 1.0)), "std": tol.get("std", "larger")},
-            "claims": [], "where": where}
-    for i, claim in enumerate(claims):
-        label = f"{where}: claims[{i}]"
-        if not isinstance(claim, Mapping) or "id" not in claim or "text" not in claim \
-                or not isinstance(claim.get("checks"), list) or not claim["checks"]:
-            raise ValueError(f"{label}: a claim needs id, text and a non-empty list of checks")
-        checks = []
-        for j, check in enumerate(claim["checks"]):
-            checks.extend(_expand(check, f"{label} (id {claim['id']}).checks[{j}]"))
-        spec["claims"].append({"id": str(claim["id"]), "text": str(claim["text"]), "checks": checks})
-    return spec
-
-
-def _expand(check: Any, label: str) -> list[dict[str, Any]]:
-    if not isinstance(check, Mapping) or check.get("kind") not in CHECK_KINDS:
-        raise ValueError(f"{label}: kind must be one of {CHECK_KINDS}, got {check!r}")
-    items = check.get("for_each")
-    if items is None:
-        return [_validated(dict(check), label)]
-    if not isinstance(items, list) or not items:
-        raise ValueError(f"{label}: for_each must be a non-empty list")
-
-    def fill(value: Any, name: str) -> Any:
-        if isinstance(value, str):
-            return value.replace("{method}", name)
-        if isinstance(value, Mapping):
-            return {k: fill(v, name) for k, v in value.items()}
-        if isinstance(value, list):
-            return [fill(v, name) for v in value]
-        return value
-
-    base = {k: v for k, v in check.items() if k != "for_each"}
-    return [_validated(fill(base, str(name)), f"{label} [{name}]") for name in items]
-
-
-def _validated(check: dict[str, Any], label: str) -> dict[str, Any]:
-    kind = check["kind"]
-    if check.setdefault("op", ">=" if kind == "compare" else ">") not in OPERATORS:
-        raise ValueError(f"{label}: op {check['op']!r} is not one of {list(OPERATORS)}")
-    if kind in ("compare", "within"):
-        for side in ("left", "right"):
-            ref = check.get(side)
-            if not isinstance(ref, Mapping) or not isinstance(ref.get("cell"), str) \
-                    or ref.get("value") not in VALUE_KEYS:
-                raise ValueError(f"{label}: {side} must be {{cell: name, value: one of {list(VALUE_KEYS)}}}, "
-                                 f"got {ref!r}")
-    else:
-        if not isinstance(check.get("cell"), str) or check.get("value") not in VALUE_KEYS:
-            raise ValueError(f"{label}: needs cell (a name) and value (one of {list(VALUE_KEYS)})")
-        others = check.get("among" if kind == "highest" else "baselines")
-        if not isinstance(others, list) or not others:
-            raise ValueError(f"{label}: {'among' if kind == 'highest' else 'baselines'} must be a non-empty list")
-        if kind == "stream" and not isinstance(check.get("n_B"), int):
-            raise ValueError(f"{label}: stream needs an integer n_B")
-    offset = check.get("offset", 0)
-    if not (isinstance(offset, (int, float)) or offset in ("tol", "-tol", "+tol")):
-        raise ValueError(f"{label}: offset must be a number, 'tol' or '-tol', got {offset!r}")
-    if not isinstance(check.get("scale", 1), (int, float)):
-        raise ValueError(f"{label}: scale must be a number")
-    if "tol" in check and not isinstance(check["tol"], (int, float)):
-        raise ValueError(f"{label}: tol must be a number (points)")
-    return check
 
 
 def _is_time(key: str) -> bool:
