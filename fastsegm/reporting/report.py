@@ -28,6 +28,7 @@ from fastsegm.reporting.runs import Run, join_runs
 from fastsegm.reporting.scoring import conventions_text
 from fastsegm.reporting.tables import paper_tables, stream_table
 from fastsegm.reporting.timings import after_acquisition_table, extraction_fps_table, phase_table
+from fastsegm.timing import LOADED_CPU_FRACTION
 from fastsegm.reporting.tuning import tuning_tables
 
 
@@ -99,7 +100,7 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     else:
         n_expected, source = expected_trials(collected.provenance, runs, trials)
     datasets = sorted({r.meta["dataset"] for r in runs})
-    measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published), methods.baselines,
+    measured = build_results(runs, n_expected, source, benchmark_n_B(runs, methods, published),
                              methods.variant_trials, {m.name: m.trials for m in methods.methods if m.trials})
     paper = published_results(published)
 
@@ -131,8 +132,9 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
 
     claims = evaluate_claims(role_view(measured, methods.role_cell, methods.sort_key), spec, datasets)
     paper_claims = evaluate_claims(paper, spec)
-    claim_rows = [{"dataset": c.dataset, "claim": c.claim, "status": c.status, "check": k.description,
-                   "check_status": k.status, "numbers": k.numbers} for c in claims for k in c.checks]
+    claim_rows = [{"dataset": c.dataset, "claim": c.claim, "status": c.status, "trials": c.n,
+                   "check": k.description, "check_status": k.status, "check_trials": k.n, "numbers": k.numbers}
+                  for c in claims for k in c.checks]
     write_text(out / "claims.csv", to_csv(Table("claims", "", [], [], claim_rows)))
     files.append("claims.csv")
     report = Report(out, run, collected, methods, measured, published, claims, paper_claims, tables,
@@ -142,12 +144,17 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
 
 
 def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
-    paper_status = {(c.dataset, c.claim): c.status for c in report.paper_claims}
+    paper_status = {(c.dataset, c.claim): c.verdict for c in report.paper_claims}
     tol = spec["tolerance"]
     lines = ["## Claims", "",
              f"The paper's claims, decided from this run's numbers with the checks of `{spec['where']}`, "
              f"each on the methods that play the paper's ones (protocols with the {PAPER_HEAD} head, the baselines); "
-             f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}). "
+             f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}); "
+             "mAPs are compared by their mean over trials, times by their median. A row that stands in for a "
+             "configuration that was not run (the largest n_B or budget in the benchmark row) decides no claim: its "
+             "checks are *not run*. *partial*: what could be checked holds, but a comparator (or a check) has no "
+             "data, so the claim is not established. *n = 1*: the verdict rests on a single trial, whose spread is "
+             "unknown (std 0, so tol is the floor alone). "
              "A check that one method's mAP is higher (or lower) than another's also needs their bootstrap 95 % "
              "intervals over test images to be disjoint, where the files carry intervals (docs/evaluation.md); "
              "the numbers say which way each was decided. "
@@ -158,7 +165,7 @@ def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
         real = paper_dataset(report.published, dataset)
         rows = []
         for c in (c for c in report.claims if c.dataset == dataset):
-            rows.append([c.claim, c.status, c.numbers, paper_status.get((real, c.claim), "—")])
+            rows.append([c.claim, c.verdict, c.numbers, paper_status.get((real, c.claim), "—")])
         table = Table(f"claims_{dataset}", "", ["Claim", "Status", "Deciding numbers", "On the paper's numbers"],
                       rows, [])
         lines += ["", f"### {dataset}" + (f" (paper counterpart: {real})" if real and real != dataset else ""), "",
@@ -201,7 +208,7 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
              f"{len(report.collected.provenance)} provenance records. Every number below is read from those files.", ""]
     lines += ["## Summary of the claims", ""]
     ids = [c["id"] for c in spec["claims"]]
-    summary = [[d] + [next(c.status for c in report.claims if c.dataset == d and c.claim == i) for i in ids]
+    summary = [[d] + [next(c.verdict for c in report.claims if c.dataset == d and c.claim == i) for i in ids]
                for d in datasets]
     lines += [to_markdown(Table("summary", "", ["Dataset"] + [f"Claim {i}" for i in ids], summary, [])).rstrip(), ""]
 
@@ -246,7 +253,7 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
         png, pdf, data = paths
         lines += [f"### Trade-off on {dataset}", "", f"![mAPs vs time after acquisition, {dataset}]({png})", "",
                   f"Files: [PNG]({png}), [PDF]({pdf}), [data (CSV)]({data}). Mean line and ± one std band over trials.", ""]
-    lines += ["## Timings", ""]
+    lines += ["## Timings", "", _timing_conditions(report), ""]
     for table in report.timing_tables:
         body = to_markdown(table, heading=f"### {table.title}").rstrip() if table.rows else \
             f"### {table.title}\n\nNo timing rows."
@@ -254,6 +261,33 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
     lines += _claims_section(report, spec) + [""]
     lines += _provenance_section(report.collected) + [""]
     return "\n".join(lines)
+
+
+def _timing_conditions(report: Report) -> str:
+    """The sentence on the machine's load: which phases ran loaded, from the phase table's flags."""
+    records = next((t.records for t in report.timing_tables if t.name == "phases"), [])
+    flagged = [r for r in records if r["loaded_trials"]]
+    checked = sum(1 for r in records if r["checked_trials"])
+    rule = (f"A phase is flagged *loaded* when the process ran on a CPU for under {LOADED_CPU_FRACTION:g} of its "
+            f"wall time (CPU / (wall × threads) < {LOADED_CPU_FRACTION:g} / threads): CPU-bound work on an idle "
+            "machine never does, so other jobs shared its cores and its time overstates what the method needs.")
+    if not records:
+        return rule
+    if not checked:
+        return rule + " No timing row here records its CPU time and threads (files written before they were), " \
+                      "so no phase could be checked."
+    if not flagged:
+        return rule + f" None of the {checked} phases checked was loaded."
+    names = ", ".join(" ".join(p for p in (r["dataset"], r["cell"], _point_of(r), r["phase"]) if p)
+                      + f" ({r['loaded_trials']} of {r['checked_trials']} trials)" for r in flagged)
+    return rule + f" **{len(flagged)} of {checked} phases checked ran loaded**: {names}; read their times, and " \
+                  "the claims that rest on them, as upper bounds."
+
+
+def _point_of(record: Mapping[str, Any]) -> str:
+    if record.get("budget_s") is not None:
+        return f"budget {record['budget_s']:g} s"
+    return f"n_B = {record['n_B']}" if record.get("n_B") is not None else ""
 
 
 def _methods_table(report: Report) -> Table:

@@ -79,8 +79,7 @@ def _results(tmp_path, trials=3, skip=()):
             rows.append(timing_row(meta, "finetune" if method != "ours" else "rpn", 100.0 * (trial + 1)))
     write_timing_csv(tmp_path / "t.csv", rows)
     got = collect(tmp_path)
-    return build_results(join_runs(got.metrics, got.timings), trials, "test",
-                         baselines={"full", "output_layers", "store_features"})
+    return build_results(join_runs(got.metrics, got.timings), trials, "test")
 
 
 def _table(tables, name):
@@ -131,9 +130,8 @@ def test_shuffling_table_rows_and_labels(tmp_path, methods):
     assert labels == ["1 epoch: Mask R-CNN (full)", "1 epoch: Mask R-CNN (output layers)",
                       "1 epoch, no shuffling: Mask R-CNN (full)", "1 epoch, no shuffling: Mask R-CNN (output layers)",
                       "Ours", "Ours (no Stage-2 shuffle)"]
-    # No one-epoch run: the benchmark run stands in, and the table says so.
-    assert tab.records[0]["mAP50_segm_mean"] == pytest.approx(91.0)
-    assert "stands in" in tab.records[0]["note"]
+    # No one-epoch run: the row shows '—' (the multi-epoch run does not stand in for it).
+    assert tab.records[0]["mAP50_segm_mean"] is None and tab.rows[0][2:] == ["—"] * 7
     assert tab.records[1 * 2 + 2]["source"] == "this run" and tab.rows[4][2:] == ["—"] * 7
 
 
@@ -185,7 +183,7 @@ def test_all_methods_table_prints_the_coco_crosscheck_and_every_table_the_interv
     meta = base.replace(method="full", trial=0)
     metrics_file(tmp_path, meta, {"mAP50_segm": 90.0})   # scored with --no-coco --bootstrap 0
     got = collect(tmp_path)
-    results = build_results(join_runs(got.metrics, got.timings), 2, "test", baselines={"full"})
+    results = build_results(join_runs(got.metrics, got.timings), 2, "test")
     tables = paper_tables(results, PAPER, PUBLISHED, methods)
     every = _table(tables, "all_methods_synth_ycbv")
     assert every.columns[7:11] == ["COCO AP50 bbox (%)", "COCO AP50 segm (%)", "COCO AP70 bbox (%)",
