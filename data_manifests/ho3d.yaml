@@ -1,4 +1,4 @@
-# HO-3D v2 (DATA_FORMATS.md s2): <root>/train/<SEQ>/{rgb,seg,meta}, seg/ from
+# HO-3D v2 (docs/data_formats.md#ho-3d-v2): <root>/train/<SEQ>/{rgb,seg,meta}, seg/ from
 # HO3D_v2_segmentations_rendered.zip (320x240 JPEG, object blue). The paper's 9 classes.
 name: ho3d
 format: ho3d

@@ -1,4 +1,5 @@
-# YCB-Video as distributed by the BOP challenge (ycbv_train_real + ycbv_test_all), DATA_FORMATS.md s1.
+# YCB-Video as distributed by the BOP challenge (ycbv_train_real + ycbv_test_all),
+# docs/data_formats.md#bop-ycb-video.
 # <root>/train_real/<scene>/ (80 scenes 0-47, 60-91), <root>/test/<scene>/ (12 scenes 48-59), and the
 # keyframe list of the original YCB-Video release at <root>/image_sets/keyframe.txt (or --keyframes).
 name: ycbv

@@ -1,9 +1,9 @@
 """BOP layout (YCB-Video `train_real` / `test`): scene folders, their annotations, one frame -> Sample.
 
-Layout and rules: DATA_FORMATS.md s1. The mask of an instance is its *visible* mask
-(`mask_visib/{im:06d}_{gt:06d}.png`, 0/255); the box is the tight box of that mask; an instance with
-no visible pixel (`px_count_visib == 0`, `bbox_visib == [-1, -1, -1, -1]`, or an empty mask file)
-is skipped and counted. Split lines are `{scene:06d} {im:06d}`.
+Layout and rules: docs/data_formats.md#bop-ycb-video. The mask of an instance is its *visible*
+mask (`mask_visib/{im:06d}_{gt:06d}.png`, 0/255); the box is the tight box of that mask; an
+instance with no visible pixel (`px_count_visib == 0`, `bbox_visib == [-1, -1, -1, -1]`, or an
+empty mask file) is skipped and counted. Split lines are `{scene:06d} {im:06d}`.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """HO-3D v2 layout (`train/<SEQ>/{rgb,seg,meta}`): sequences, object masks, one frame -> Sample.
 
-Rules (DATA_FORMATS.md s2): the object mask is the rendered segmentation resized to the rgb size
-(bilinear) with blue channel >= the manifest's `mask_threshold` (100); the box is its tight box; the
-class is the sequence name's alphabetic prefix, matched exactly. A frame with an empty mask has no
+Rules (docs/data_formats.md#ho-3d-v2): the object mask is the rendered segmentation resized to
+the rgb size (bilinear) with blue channel >= the manifest's `mask_threshold` (100); the box is its
+tight box; the class is the sequence name's alphabetic prefix, matched exactly. A frame with an empty mask has no
 object (kept in evaluation, dropped in training by the dataset). Split lines are `{SEQ}/{fid:04d}`.
 """
 

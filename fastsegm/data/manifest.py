@@ -1,8 +1,8 @@
 """Dataset manifests: what a dataset is (format, classes, layout, split specs), read from YAML.
 
 A manifest holds no data. `data_manifests/<name>.yaml` next to the package (or the folder named by
-the environment variable FASTSEGM_MANIFESTS) holds one per dataset; the schema is in DESIGN/the
-helper brief. Validation here is strict: every error names the file and the key.
+the environment variable FASTSEGM_MANIFESTS) holds one per dataset; the schema is in
+docs/data_formats.md#manifests. Validation here is strict: every error names the file and the key.
 """
 
 from __future__ import annotations

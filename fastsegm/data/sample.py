@@ -12,7 +12,8 @@ def boxes_from_masks(masks: np.ndarray) -> np.ndarray:
     """Tight continuous boxes of instance masks.
 
     masks: (N, H, W), non-zero = object. Returns (N, 4) float32 `[x1, y1, x2, y2]` with
-    x1 = min column, x2 = max column + 1 (DATA_FORMATS.md s1), so a one-pixel mask has width 1.
+    x1 = min column, x2 = max column + 1 (docs/data_formats.md#readers), so a one-pixel mask has
+    width 1.
     Raises ValueError for an empty mask (readers skip or reject those before calling this).
     """
     masks = np.asarray(masks)

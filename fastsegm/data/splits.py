@@ -1,8 +1,8 @@
 """Split lists (`train.txt`, `val.txt`, `test.txt`) from a manifest's split specs and a dataset root.
 
-The rules of DATA_FORMATS.md s4: a *global* stride over the concatenation of the chosen scenes /
-sequences (each in ascending frame order, in the given order), so the phase carries from one
-sequence to the next; YCB-Video's test split is the keyframe list and its validation split a seeded
+The rules of docs/data_formats.md#split-rules: a *global* stride over the concatenation of the
+chosen scenes / sequences (each in ascending frame order, in the given order), so the phase
+carries from one sequence to the next; YCB-Video's test split is the keyframe list and its validation split a seeded
 draw of non-keyframes (or a given list). Only folder listings are read: no image is opened.
 """
 

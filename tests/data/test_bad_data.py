@@ -1,4 +1,4 @@
-"""Damaged data (DATA_FORMATS s5): each fault is one clear error that names the file."""
+"""Damaged data (docs/data_formats.md#bad-data): each fault is one clear error that names the file."""
 
 import json
 

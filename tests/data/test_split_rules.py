@@ -1,4 +1,5 @@
-"""Split rules of DATA_FORMATS s4: global stride, keyframes, seeded validation, listing only."""
+"""Split rules (docs/data_formats.md#split-rules): global stride, keyframes, seeded validation,
+listing only."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The written files: names, JSON keys and contents follow DATA_FORMATS.md, masks agree with boxes."""
+"""The written files: names, JSON keys and contents follow docs/data_formats.md, masks agree with boxes."""
 
 from __future__ import annotations
 

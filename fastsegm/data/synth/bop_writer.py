@@ -1,4 +1,5 @@
-"""Writes rendered tabletop scenes in the BOP layout of YCB-Video (DATA_FORMATS.md s1).
+"""Writes rendered tabletop scenes in the BOP layout of YCB-Video
+(docs/data_formats.md#bop-ycb-video).
 
 Per scene folder: rgb/{im:06d}.png, mask/ and mask_visib/{im:06d}_{gt:06d}.png (0/255, one per
 instance, hidden instances included), scene_gt.json, scene_gt_info.json, scene_camera.json.

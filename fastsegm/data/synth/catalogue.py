@@ -109,7 +109,7 @@ HO3D_TRAIN_SEQUENCES: tuple[str, ...] = (
 HO3D_VAL_SEQUENCES: tuple[str, ...] = ("BX11", "CD11", "DH11", "GC11", "SBo11")
 HO3D_TEST_SEQUENCES: tuple[str, ...] = ("BX14", "CD14", "DH14", "GC14", "SB14")
 
-#: Split strides of the synthetic manifests (global stride of DATA_FORMATS.md s4).
+#: Split strides of the synthetic manifests (global stride of docs/data_formats.md#split-rules).
 YCBV_TRAIN_STRIDE = 5
 HO3D_TRAIN_STRIDE = 2
 HO3D_EVAL_STRIDE = 5

@@ -1,4 +1,4 @@
-"""Writes rendered FEATURE-TASK images as a COCO instances data set (DATA_FORMATS.md s3).
+"""Writes rendered FEATURE-TASK images as a COCO instances data set (docs/data_formats.md#coco).
 
 images/{id:06d}.png and annotations.json (images, annotations with RLE segmentations whose
 counts are str, bbox [x, y, w, h] continuous, area, iscrowd 0, categories). Ids start at 1.

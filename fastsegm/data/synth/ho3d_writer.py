@@ -1,4 +1,4 @@
-"""Writes rendered hand-held sequences in the HO-3D v2 layout (DATA_FORMATS.md s2).
+"""Writes rendered hand-held sequences in the HO-3D v2 layout (docs/data_formats.md#ho-3d-v2).
 
 Per sequence folder train/{SEQ}/: rgb/{fid:04d}.png, seg/{fid:04d}.jpg at half the rgb size
 (object pure blue, hand pure red, background black, as HO3D_v2_segmentations_rendered), and
