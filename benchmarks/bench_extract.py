@@ -1,4 +1,5 @@
-"""Benchmark: feature extraction (SPEC.md s2) against a like-for-like forward pass, and cache size.
+"""Benchmark: feature extraction (docs/method.md#sampling) against a like-for-like forward pass,
+and cache size.
 
 Timed, on the same network and the same in-memory images (5 instances each, 21 classes):
 - `forward`: what inference of the frozen network costs on those images: transform, backbone,

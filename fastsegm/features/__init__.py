@@ -1,4 +1,5 @@
-"""Feature extraction of F_r, F_d, F_s with the sampling of SPEC.md s2, and the feature cache."""
+"""Feature extraction of F_r, F_d, F_s with the sampling of docs/method.md#sampling, and the
+feature cache."""
 
 from fastsegm.lazy import lazy_getattr
 

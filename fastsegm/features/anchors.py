@@ -1,9 +1,10 @@
-"""Anchor labelling and sampling for the On-line RPN (SPEC.md s2, F_r).
+"""Anchor labelling and sampling for the On-line RPN (docs/method.md#sampling, F_r).
 
 Anchors fully inside the image are matched to the GT boxes by IoU: positives have max IoU > 0.7,
-plus, for every GT, the anchor(s) with the highest IoU to it (all ties, as in Faster R-CNN; the
-Decision of SPEC.md s2: no GT is skipped); negatives have max IoU < 0.3 and are sampled, k per
-anchor type, without replacement. Regression targets are the s4 deltas to the arg-max GT.
+plus, for every GT, the anchor(s) with the highest IoU to it (all ties, as in Faster R-CNN; no
+GT is skipped, unlike the authors' code: docs/method.md#departures); negatives have max IoU < 0.3
+and are sampled, k per anchor type, without replacement. Regression targets are the deltas of
+docs/method.md#box-refinement to the arg-max GT.
 Everything is vectorised over anchors (one IoU matrix, no Python loop over anchors).
 """
 

@@ -1,4 +1,5 @@
-"""One batch of training images -> one record of sampled F_r, F_d, F_s per image (SPEC.md s2).
+"""One batch of training images -> one record of sampled F_r, F_d, F_s per image
+(docs/method.md#sampling).
 
 A record is a flat dict of CPU tensors named as in `fastsegm.features.cache` (`*_row` indices
 local to the image). Each image draws from its own generators, seeded by (trial seed, image
@@ -27,7 +28,8 @@ FLOAT16_MAX = 65504.0
 
 @dataclasses.dataclass(frozen=True)
 class SamplingSettings:
-    """The sampling rules of SPEC.md s2 (defaults are the spec's) and the storage dtype."""
+    """The sampling rules of docs/method.md#sampling (the defaults are the method's) and the storage
+    dtype."""
 
     quota: int
     seed: int

@@ -1,4 +1,5 @@
-"""Box-regression targets of SPEC.md s4 (R-CNN deltas, box-coder weights 1, 1, 1, 1)."""
+"""Box-regression targets of docs/method.md#box-refinement (R-CNN deltas, box-coder weights
+1, 1, 1, 1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""`fastsegm extract`: the feature pass of one trial into a feature cache (SPEC.md s2)."""
+"""`fastsegm extract`: the feature pass of one trial into a feature cache
+(docs/method.md#sampling)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "extract", help="sample F_r, F_d, F_s of a training list into a feature cache",
         description="One pass of a pre-trained Mask R-CNN over the training list, sampling the "
-                    "features of SPEC.md s2 at the largest n_B of the sweep into a sharded cache "
-                    "(resumes an interrupted pass; refuses a cache made with other settings).")
+                    "features of docs/method.md#sampling at the largest n_B of the sweep into a "
+                    "sharded cache (resumes an interrupted pass; refuses a cache made with other settings).")
     parser.add_argument("--model", required=True, help="pre-trained model file (fastsegm pretrain)")
     parser.add_argument("--dataset", required=True, help="dataset manifest name or path")
     parser.add_argument("--root", required=True, help="dataset folder")

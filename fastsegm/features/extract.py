@@ -1,4 +1,5 @@
-"""One feature pass over the training list into a feature cache (SPEC.md s2, Alg. 1 Stage 1).
+"""One feature pass over the training list into a feature cache (docs/method.md#sampling,
+Alg. 1 Stage 1).
 
 The pass runs once per trial, at the largest n_B of the sweep: the per-image quota
 k = ceil(n_B_max * BS / NUM_IMAGES) is sampled without replacement, so every smaller n_B is a
@@ -83,8 +84,8 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     its second). r: pixel fraction. float16: storage dtype of features. shard_size: images per
     shard file. batch_size: images per forward pass. resume: continue a partial cache with the
     same config (False: start over). classes: the target task's class ids (default: the labels
-    seen). *_iou: SPEC.md s2 thresholds (rpn_reg_iou None = regression samples are the
-    positives). pre/post_nms_top_n, nms_thresh: the RPN's test-mode proposal selection for the
+    seen). *_iou: the thresholds of docs/method.md#sampling (rpn_reg_iou None = regression
+    samples are the positives). pre/post_nms_top_n, nms_thresh: the RPN's test-mode proposal selection for the
     pass (None: the model's own, `rpn_test_selection`: the selection the model predicts with). phase: timing phase name recorded in the manifest ("extraction", "extraction_serial").
     extra_config: identifying entries (dataset, split checksum, model file) stored in the config,
     so a cache made from other inputs is caught as a mismatch.

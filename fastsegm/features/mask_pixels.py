@@ -1,4 +1,4 @@
-"""Per-pixel samples for the On-line Segmentation (SPEC.md s2, F_s).
+"""Per-pixel samples for the On-line Segmentation (docs/method.md#sampling, F_s).
 
 Only the GT boxes are RoIs. Each GT mask is cropped to its box and resized to the s x s grid of
 F_s (bilinear, then >= 0.5); pixels inside the mask are positives of the instance's class, the

@@ -3,7 +3,8 @@
 Images go through the model's own `GeneralizedRCNNTransform` (normalisation, the inference
 resize, padding); GT boxes are mapped into the resized frame as torchvision does in training.
 The RPN is the model's `rpn` (whatever is installed in it: the pre-trained one, or an On-line
-RPN for Ours Serial's second pass) with the test-mode proposal selection of SPEC.md s2.
+RPN for Ours Serial's second pass) with the test-mode proposal selection of
+docs/method.md#network-and-feature-taps.
 F_d and F_s are read at the taps with `run_to_tap`, on any boxes the caller chooses.
 """
 

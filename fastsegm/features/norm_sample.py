@@ -1,5 +1,6 @@
-"""The normalisation sample of SPEC.md s2: 4000 training vectors per module, 80 % positives spread
-evenly over the keys that have positives, 20 % negatives spread evenly over the negative batches.
+"""The normalisation sample of docs/method.md#normalisation: 4000 training vectors per module, 80 %
+positives spread evenly over the keys that have positives, 20 % negatives spread evenly over the
+negative batches.
 The FeatureNormalizer then only fits mu and m on it.
 """
 

@@ -1,10 +1,11 @@
-"""RoI labelling and sampling for the On-line Detection (SPEC.md s2, F_d).
+"""RoI labelling and sampling for the On-line Detection (docs/method.md#sampling, F_d).
 
 RoIs are the proposals plus the GT boxes. A RoI is a positive of class c (and a regression
 sample) when its arg-max GT is of class c with IoU > 0.6. For every class present in the image
 the negatives are RoIs with IoU < 0.3 to every GT of that class, k sampled without replacement;
 for the classes absent from the image one per-image *buffer* of k random RoIs serves them all
-(SPEC.md s2 Decision). Vectorised: one IoU matrix, per-class maxima by a scatter over the GT axis.
+(docs/method.md#departures). Vectorised: one IoU matrix, per-class maxima by a scatter over the
+GT axis.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """Uniform sampling without replacement inside groups, vectorised, with reproducible seeds.
 
-Every quota of SPEC.md s2 ("sample k negatives of anchor type a in this image", "keep
+Every quota of docs/method.md#sampling ("sample k negatives of anchor type a in this image", "keep
 floor(r * count) pixels of this instance") is the same operation: give each candidate a random
 key, order the candidates of each group by key, keep the first `quota` of the group. Taking the
 first k' < k of the same order is again a uniform sample, which is what makes the n_B sweep
-exact (SPEC.md s2, Decision on sampling without replacement).
+exact (docs/method.md#sampling, "Without replacement").
 """
 
 from __future__ import annotations

@@ -2,7 +2,8 @@
 
 The cache (one extraction at the largest n_B) is turned into a `TrainingSet` for a given n_B,
 BS and seed: Stage 2 of Alg. 1 (shuffle each classifier's pooled negatives, keep n_B x BS, cut
-into n_B batches) has already happened, and the normalisation sample of SPEC.md s2 is drawn.
+into n_B batches) has already happened, and the normalisation sample of
+docs/method.md#normalisation is drawn.
 The heads only consume these tensors; they never see images or the cache layout.
 """
 
@@ -21,9 +22,10 @@ class ClassifierData:
     positives: (p, d) features of the positives (all of them, uncapped).
     negative_batches: the n_B Minibootstrap batches, each (BS, d); fewer, the last one shorter,
         when the classifier's pool holds fewer than n_B x BS negatives ([] when it has none); for
-        segmentation one batch holding all sampled negative pixels (no Minibootstrap, SPEC.md s2).
-    reg_features / reg_targets: (q, d) and (q, 4) for the RLS box regressors (SPEC.md s4 deltas
-        to the arg-max GT); None for segmentation.
+        segmentation one batch holding all sampled negative pixels (no Minibootstrap,
+        docs/method.md#minibootstrap).
+    reg_features / reg_targets: (q, d) and (q, 4) for the RLS box regressors (the deltas
+        of docs/method.md#box-refinement to the arg-max GT); None for segmentation.
     """
 
     positives: torch.Tensor

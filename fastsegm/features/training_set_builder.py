@@ -6,7 +6,7 @@ down to k = ceil(n_B * BS / NUM_IMAGES), which is again a uniform sample: exact,
 re-extraction. With one seed the sets are nested (n_B = 2 uses a subset of n_B = 10's).
 Then, per classifier, the pooled negatives are shuffled once (off: stream order, image by image,
 for the shuffling ablation), the first n_B * BS kept and cut into batches of BS. Detection
-classes absent from an image take that image's shared buffer (SPEC.md s2 Decision).
+classes absent from an image take that image's shared buffer (docs/method.md#departures).
 Both belong to the on-line training: with a timer, reading the cache back is timed as phase
 `cache_read` and the rest (re-sampling, Stage 2, the normalisation samples) as `stage2`.
 """
