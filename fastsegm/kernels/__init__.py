@@ -1,4 +1,5 @@
-"""Kernel learners of the method (SPEC.md s2-s4) in PyTorch, CPU and CUDA, float32 and float64.
+"""Kernel learners of the method (docs/method.md: FALKON, Minibootstrap, normalisation, box
+refinement) in PyTorch, CPU and CUDA, float32 and float64.
 
 FALKON (`Falkon`, with `GaussianKernel` and `FalkonOptions`), the RLS box refiners
 (`RLSRefiner`), the Minibootstrap (`minibootstrap`, `NO_MODEL_SCORE`), feature normalisation

@@ -1,4 +1,5 @@
-"""Choice of the Nystrom centres: uniform, or balanced between positives and negatives (SPEC.md s3).
+"""Choice of the Nystrom centres: uniform, or balanced between positives and negatives
+(docs/method.md#falkon).
 
 A selector is any object with `select(X, Y, M, generator) -> LongTensor` of distinct row indices
 (and a `name` if the estimator is to be saved); Falkon calls it once per fit.
@@ -31,7 +32,7 @@ class BalancedCenters:
 
     Positives are the rows with Y > 0 (first column when Y has several). All draws are without
     replacement. When one side is too small, the other side fills the remainder, so that
-    min(M, n) centres are always returned (M_eff of SPEC.md s3).
+    min(M, n) centres are always returned (M_eff = min(M, n), docs/method.md#falkon).
     """
 
     name = "balanced"

@@ -13,7 +13,8 @@ def conjugate_gradient(operator: Callable[[torch.Tensor], torch.Tensor], rhs: to
 
     Takes: `operator` mapping (M, k) -> (M, k) (symmetric positive definite), `rhs` (M, k),
     at most `maxiter` iterations; a column stops when its residual norm ||rhs - operator(x)|| falls
-    below `tolerance`, the run when all have (SPEC.md s3: maxiter 20, tolerance 1e-7).
+    below `tolerance`, the run when all have (docs/method.md#falkon: maxiter 20,
+    tolerance 1e-7).
     Returns: (x (M, k), residual norms (iterations + 1, k), the first row being ||rhs||).
     """
     x = torch.zeros_like(rhs)

@@ -1,9 +1,10 @@
 """FALKON (Rudi et al. 2017): Nystrom kernel ridge regression by preconditioned conjugate gradient.
 
-The conventions are SPEC.md s3's: H alpha = K_Mn y / n with H = K_Mn K_nM / n + lambda K_MM
-(`penalty` = lambda as in the `falkon` library: scikit-learn's alpha is lambda * n), the
-upper-triangular preconditioner of `preconditioner.py`, CG on B^T H B from 0 for `maxiter`
-iterations or until the residual norm is below 1e-7, M_eff = min(M, n), raw scores. How the data
+The conventions are those of docs/method.md#falkon: H alpha = K_Mn y / n with
+H = K_Mn K_nM / n + lambda K_MM (`penalty` = lambda as in the `falkon` library: scikit-learn's
+alpha is lambda * n), the upper-triangular preconditioner of `preconditioner.py`, CG on B^T H B
+from 0 for `maxiter` iterations or until the residual norm is below 1e-7, M_eff = min(M, n), raw
+scores. How the data
 pass is organised (G = K_Mn K_nM formed once, in float64) is explained in `nystrom.py`.
 """
 
@@ -46,7 +47,7 @@ class Falkon:
 
     kernel: e.g. GaussianKernel(sigma). penalty: lambda > 0. M: number of centres (M_eff =
     min(M, n)). maxiter: CG iterations. center_selection: "uniform", "balanced" (up to M/2
-    positives, SPEC.md s3) or a selector object (see `centers.py`). seed: centre draw (None: random).
+    positives, the paper's) or a selector object (see `centers.py`). seed: centre draw (None: random).
     options: FalkonOptions (device, dtype, memory cap) or a dict of its fields.
 
     Fitted attributes: centers_ (M_eff, d) in the compute dtype and device; alpha_ (M_eff, k)

@@ -23,7 +23,7 @@ import torch
 
 
 class GaussianKernel:
-    """Gaussian (RBF) kernel with bandwidth `sigma` (SPEC.md s3)."""
+    """Gaussian (RBF) kernel with bandwidth `sigma`: exp(-||x - x'||^2 / (2 sigma^2))."""
 
     name = "gaussian"
 

@@ -1,4 +1,5 @@
-"""The Minibootstrap (Alg. 1 Stage 3, SPEC.md s3): hard-negative mining over negative batches.
+"""The Minibootstrap (Alg. 1 Stage 3, docs/method.md#minibootstrap): hard-negative mining over
+negative batches.
 
 1. cache = N_1; fit on P u cache; 2. drop cached negatives scoring < easy_threshold (-0.9);
 3. for j = 2..n_B: add the negatives of N_j scoring > hard_threshold (-0.7), refit on P u cache,
@@ -16,7 +17,7 @@ import torch
 
 logger = logging.getLogger(__name__)
 
-#: Score of a classifier that has no model (no positives), SPEC.md s1 / s3.
+#: Score of a classifier that has no model (no positives, or an anchor type without samples).
 NO_MODEL_SCORE = -2.0
 
 

@@ -1,4 +1,5 @@
-"""Feature normalisation of SPEC.md s2: x' = (x - mu) * target_norm / m, fitted on a sample."""
+"""Feature normalisation (docs/method.md#normalisation): x' = (x - mu) * target_norm / m, fitted on
+a sample."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ class FeatureNormalizer:
     centred=False (default, the authors' convention the sigma values were tuned with): m is the
     mean norm of the raw, uncentred vectors, so the normalised mean norm is not exactly 20.
     centred=True: m is the mean norm of x - mu. The transform fits on whatever sample it is given
-    (the extraction step draws the 4000-sample mix of SPEC.md s2).
+    (the extraction step draws the 4000-sample mix of docs/method.md#normalisation).
     Fitted attributes: mu_ (d,) float64, mean_norm_ (float), n_features_in_.
     """
 

@@ -11,12 +11,12 @@ live in M x M (about 6 M^2 flops each, negligible).
     M < 160 R64 / B: about 960 on a 2-core AVX-512 CPU (R64 ~ 90 Gflop/s, B ~ 15 GB/s), a tie at
     M = 1000, and about 2400 on an H100 (R64 ~ 67 Tflop/s, B ~ 3 TB/s; 1.5 n M^2 flops with the
     2-group product used there), a clear win.
-Precision decides it: SPEC.md s3 asks for the M x M products in float64. A float32 GEMM rounds
-K_Mn K_nM by about 1e-7 x ||G|| and breaks its positive semi-definiteness at that level, which is
-above lambda K_MM for lambda <= 1e-5: CG on the preconditioned system then diverges (seen at
-n = 10k, M = 1000). The float32 kernel rows are therefore converted to float64 per block and G is
-a float64 GEMM: it is the exact Gram matrix of the rounded K_nM, so H stays positive definite. G
-also needs no n x M storage, so the memory cap only bounds the block size.
+Precision decides it: the M x M products must be float64 (docs/method.md#falkon). A float32 GEMM
+rounds K_Mn K_nM by about 1e-7 x ||G|| and breaks its positive semi-definiteness at that level,
+which is above lambda K_MM for lambda <= 1e-5: CG on the preconditioned system then diverges
+(seen at n = 10k, M = 1000). The float32 kernel rows are therefore converted to float64 per block
+and G is a float64 GEMM: it is the exact Gram matrix of the rounded K_nM, so H stays positive
+definite. G also needs no n x M storage, so the memory cap only bounds the block size.
 
 The symmetric product. G is symmetric, so half its flops are redundant; torch exposes no SYRK.
 On the CPU the float64 blocks go to BLAS dsyrk through scipy (n M^2 flops, about 1.3-2x faster

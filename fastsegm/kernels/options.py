@@ -13,7 +13,8 @@ from typing import Any, Iterator
 
 import torch
 
-#: Diagonal jitter of the preconditioner's Cholesky factorisations, per data dtype (SPEC.md s3).
+#: Diagonal jitter of the preconditioner's Cholesky factorisations, per data dtype
+#: (docs/method.md#falkon).
 PRECONDITIONER_EPSILON = {torch.float32: 1e-5, torch.float64: 1e-13}
 
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -25,7 +26,7 @@ class FalkonOptions:
 
     device: "cpu", "cuda", "cuda:1" ... or None for the device of the training data.
     dtype: "float32" / "float64" (or the torch dtype) for the kernel matrices, or None for the
-        dtype of the training data. The M x M algebra is float64 whatever this says (SPEC.md s3).
+        dtype of the training data. The M x M algebra is float64 whatever this says.
     max_memory_bytes: cap on the working memory of one fit or predict call (the M x M float64
         matrices plus one block of kernel rows); the block size is derived from it. The training
         data themselves are not counted: they belong to the caller.
@@ -33,7 +34,7 @@ class FalkonOptions:
         None picks `preferred_block_rows` or fewer.
     threads: CPU threads of torch and of the BLAS library (scipy's dsyrk) during fit / predict,
         restored afterwards; None leaves both as they are (torch.set_num_threads, threadpoolctl).
-    cg_tolerance: CG stops when every column's residual norm falls below it (SPEC.md: 1e-7).
+    cg_tolerance: CG stops when every column's residual norm falls below it (the method's 1e-7).
     check_finite: reject NaN / inf inputs (one cheap pass over the data).
     progress: show a tqdm bar over the kernel blocks (off by default: the Minibootstrap fits
         hundreds of small models).

@@ -1,4 +1,5 @@
-"""FALKON's Cholesky preconditioner, with the upper-triangular conventions of SPEC.md s3.
+"""FALKON's Cholesky preconditioner, with the upper-triangular conventions of
+docs/method.md#falkon.
 
 With K_MM + eps M I = T^T T (T upper) and T T^T / M + lambda I = A^T A (A upper), B = T^-1 A^-1
 satisfies B B^T ~ H^-1 for H = K_Mn K_nM / n + lambda K_MM and uniform centres: K_Mn K_nM / n is

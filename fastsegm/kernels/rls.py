@@ -1,4 +1,5 @@
-"""RLS box refiners, R-CNN style (SPEC.md s4): ridge regression of the box deltas, closed form.
+"""RLS box refiners, R-CNN style (docs/method.md#box-refinement): ridge regression of the box
+deltas, closed form.
 
 The targets are centred (their mean is subtracted and added back at prediction) and a constant-1
 column is appended to X, so the solve is (X1^T X1 + lambda I) W = X1^T (T - mean), in float64 by
@@ -19,8 +20,8 @@ from fastsegm.kernels.validation import check_features, check_fitted, check_targ
 class RLSRefiner:
     """Regularised least squares from features to box deltas.
 
-    penalty: lambda > 0 (SPEC.md s6: 0.01 for the RPN on normalised features, 1000 for detection
-    on raw features). Fitted attributes: weight_ (d + 1, k) float64 (last row: the bias), mean_ (k,)
+    penalty: lambda > 0 (docs/method.md#box-refinement: 0.01 for the RPN on normalised features,
+    1000 for detection on raw features). Fitted attributes: weight_ (d + 1, k) float64 (last row: the bias), mean_ (k,)
     float64, n_samples_, n_features_in_. A fit on zero samples predicts zero deltas.
     """
 
