@@ -1,4 +1,5 @@
-"""On-line RPN, On-line Detection, On-line Segmentation (SPEC.md s3-s5) and a registry of heads.
+"""On-line RPN, On-line Detection, On-line Segmentation (docs/method.md#on-line-rpn, #detection,
+#segmentation) and a registry of heads (docs/heads.md).
 
 fit_online_modules(training_set, config, timer) -> OnlineModules; OnlineModules.save(path, metadata);
 load_online_modules(path); OnlinePredictor(model, taps, modules, use_online_rpn).predict(images);

@@ -1,4 +1,5 @@
-"""Hyper-parameters of the three on-line modules: defaults (SPEC.md s2-s4) and validation.
+"""Hyper-parameters of the three on-line modules: defaults (docs/method.md#hyper-parameters)
+and validation.
 
 A heads config is a dict with one section per module plus shared keys::
 
@@ -22,13 +23,13 @@ _CLASSIFIER_DEFAULTS: dict[str, Any] = {
     "lambda": 1e-5,                # classifier penalty, meaning as in the falkon library
     "M": 1000,                     # Nystrom centres
     "maxiter": 20,                 # conjugate-gradient iterations
-    "center_selection": "balanced",  # up to M/2 centres from the positives (SPEC.md s3)
+    "center_selection": "balanced",  # up to M/2 centres from the positives (the paper's)
     "classifier_options": {},      # extra keyword settings a registered head may read
 }
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "rpn": {**_CLASSIFIER_DEFAULTS, "sigma": 50.0, "lambda": 1e-3,
-            "reg_lambda": 0.01,     # RLS on normalised F_r (SPEC.md s4)
+            "reg_lambda": 0.01,     # RLS on normalised F_r (authors' code)
             "easy_threshold": -0.9, "hard_threshold": -0.7},
     "detection": {**_CLASSIFIER_DEFAULTS, "sigma": 15.0, "lambda": 1e-5,
                   "reg_lambda": 1000.0,  # RLS on raw F_d (authors' code)

@@ -1,4 +1,5 @@
-"""Fitting the three on-line modules from a `TrainingSet` (Alg. 1 Stage 3, SPEC.md s2-s4).
+"""Fitting the three on-line modules from a `TrainingSet` (Alg. 1 Stage 3,
+docs/method.md#minibootstrap).
 
 Per module: the normaliser is fitted on the module's normalisation sample (timed as phase
 "statistics"); then, timed as the module's phase ("rpn", "detection", "segmentation"):
@@ -125,7 +126,7 @@ def _fit_segmentation(data: ModuleData, normalizer: Any, module_config: Mapping[
         n_pos, n_neg = int(item.positives.shape[0]), item.num_negatives
         stats[int(key)] = {"positives": n_pos, "negatives": n_neg}
         if n_pos == 0:
-            continue  # no positives: no model, the class scores -2 (SPEC.md s3)
+            continue  # no positives: no model, the class scores -2 (NO_MODEL_SCORE)
         features = torch.cat([item.positives, *item.negative_batches]).to(torch.float32)
         labels = torch.cat([torch.ones(n_pos), -torch.ones(n_neg)]).to(torch.float32)
         head = _classifier_factory("segmentation", module_config, base_seed, key)()

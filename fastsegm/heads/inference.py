@@ -1,4 +1,5 @@
-"""Inference with the on-line modules (SPEC.md s5, Fig. 1) on a frozen torchvision Mask R-CNN.
+"""Inference with the on-line modules (docs/method.md#on-line-rpn, Fig. 1) on a frozen torchvision
+Mask R-CNN.
 
 images -> model.transform -> backbone -> proposals (On-line RPN, or the model's own RPN for O-OS)
 -> RoI pooling + box head -> F_d -> On-line Detection (scores, boxes, per-class NMS 0.3, <= 100)

@@ -3,7 +3,8 @@
 An `OnlineModule` is one of On-line RPN / Detection / Segmentation: a feature normaliser, one
 classifier per key (anchor type or class id) that had positives, and (RPN, detection) the 4-output
 RLS box regressors per key that had regression samples. A key without a classifier scores
-`NO_MODEL_SCORE` (-2); a key without a regressor predicts zero deltas (SPEC.md s3, s4).
+`NO_MODEL_SCORE` (-2); a key without a regressor predicts zero deltas
+(docs/method.md#box-refinement).
 """
 
 from __future__ import annotations

@@ -1,10 +1,11 @@
 """On-line Detection: per-class kernel scores and RLS boxes in place of the box predictor.
 
 For each proposal, class c's head scores the normalised F_d and class c's RLS regressors give
-deltas from the raw F_d. The deltas use box-coder weights (1, 1, 1, 1) (SPEC.md s4), not the
-(10, 10, 5, 5) of torchvision's RoI heads, so torchvision's `postprocess_detections` does not
-apply; `postprocess_online_detections` is its counterpart: decode per class, clip to the image,
-keep score > -2, per-class NMS 0.3, at most 100 detections, raw scores kept (SPEC.md s5).
+deltas from the raw F_d. The deltas use box-coder weights (1, 1, 1, 1)
+(docs/method.md#box-refinement), not the (10, 10, 5, 5) of torchvision's RoI heads, so
+torchvision's `postprocess_detections` does not apply; `postprocess_online_detections` is its
+counterpart: decode per class, clip to the image, keep score > -2, per-class NMS 0.3, at most 100
+detections, raw scores kept (docs/method.md#detection).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@
 objectness (in place of `cls_logits`) and RLS deltas (in place of `bbox_pred`), in exactly
 RPNHead's layout: per level (B, A, H, W) and (B, 4A, H, W), channel a * 4 + k for coordinate k of
 anchor type a. torchvision's `RegionProposalNetwork` then decodes (weights 1, clamp log(1000/16)),
-ranks through a sigmoid and selects proposals as usual (SPEC.md s5).
+ranks through a sigmoid and selects proposals as usual (docs/method.md#on-line-rpn).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from fastsegm.features.network_pass import rpn_test_selection
 from fastsegm.heads.modules import OnlineModule
 from fastsegm.models.taps import FeatureTaps, get_submodule
 
-#: Test-mode proposal selection of SPEC.md s2 / s5 (authors' config): the presets' default. The
-#: selection itself belongs to the network: `rpn_test_selection` reads it from the RPN.
+#: Test-mode proposal selection of the R-50 presets (authors' config; docs/method.md#on-line-rpn).
+#: The selection itself belongs to the network: `rpn_test_selection` reads it from the RPN.
 TEST_PRE_NMS_TOP_N = 1000
 TEST_POST_NMS_TOP_N = 300
 TEST_NMS_THRESH = 0.7

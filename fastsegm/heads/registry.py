@@ -64,8 +64,9 @@ def make_classifier(name: str, config: Mapping[str, Any]) -> Any:
 
 @register_classifier("falkon")
 def make_falkon(config: Mapping[str, Any]) -> Any:
-    """FALKON with a Gaussian kernel (SPEC.md s3): sigma, lambda, M, maxiter, center_selection, seed;
-    `classifier_options` are FalkonOptions fields (device, dtype, max_memory_bytes, ...)."""
+    """FALKON with a Gaussian kernel (docs/method.md#falkon): sigma, lambda, M, maxiter,
+    center_selection, seed; `classifier_options` are FalkonOptions fields (device, dtype,
+    max_memory_bytes, ...)."""
     from fastsegm.kernels import Falkon, GaussianKernel
 
     options = dict(config.get("classifier_options") or {})

@@ -1,8 +1,9 @@
 """ResNet-50 presets: `r50_fpn` (torchvision's COCO Mask R-CNN) and `r50_c4` (the paper's layout).
 
 Both use FrozenBatchNorm2d and freeze the stem and res2, as torchvision does for pre-trained
-detection backbones; the test-mode proposal selection is SPEC.md's (pre-NMS 1000, NMS 0.7,
-post-NMS 300). `weights=None` builds them randomly initialised without touching the network.
+detection backbones; the test-mode proposal selection is the authors' (pre-NMS 1000, NMS 0.7,
+post-NMS 300; docs/method.md#network-and-feature-taps). `weights=None` builds them randomly
+initialised without touching the network.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ from fastsegm.models.c4 import build_c4_mask_rcnn, c4_taps
 from fastsegm.models.taps import FeatureTaps
 from fastsegm.models.weights import fetch_torchvision_weights, load_state_dict_into
 
-#: SPEC.md s1 / s2: proposal selection in test mode (authors' config).
+#: Proposal selection in test mode (authors' config).
 _TEST_PROPOSALS = {"rpn_pre_nms_top_n_test": 1000, "rpn_post_nms_top_n_test": 300, "rpn_nms_thresh": 0.7}
-#: SPEC.md s1: shorter side 600 at the paper scale (800x600 for 640x480 images).
+#: Shorter side 600 at the paper scale (800x600 for 640x480 images).
 _PAPER_SIZE = {"min_size": 600, "max_size": 1000}
 
 C4_ANCHOR_SIZES = (32, 64, 128, 256, 512)

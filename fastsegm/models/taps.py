@@ -1,4 +1,5 @@
-"""Where the three feature sets of SPEC.md s1 are read from a torchvision Mask R-CNN.
+"""Where the three feature sets (docs/method.md#network-and-feature-taps) are read from a
+torchvision Mask R-CNN.
 
 A preset returns a `MaskRCNN` and a `FeatureTaps` naming, by dotted module path, the layers whose
 outputs are F_r, F_d, F_s and the output layers the on-line modules replace. Feature extraction

@@ -106,9 +106,10 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
     output channels (C_d). bottleneck: res5's inner width. mask_width: C_s of F_s (14 x 14).
     min_size / max_size: torchvision's resize (120 / 160 keeps a 160x120 image as it is).
     box_pool_size: RoIAlign bins of the box head (res5 halves them before the average pool).
-    Test-mode proposals: pre-NMS 1000 and NMS 0.7 as in SPEC.md, post-NMS `rpn_post_nms_top_n_test`
-    (see TINY_TEST_PROPOSALS; 300 gives SPEC.md's selection); training samples fewer proposals and
-    RoIs than torchvision's defaults because the images hold few objects.
+    Test-mode proposals: pre-NMS 1000 and NMS 0.7 as in the paper, post-NMS
+    `rpn_post_nms_top_n_test` (see TINY_TEST_PROPOSALS and docs/method.md#departures; 300 gives
+    the paper's selection); training samples fewer proposals and RoIs than torchvision's defaults
+    because the images hold few objects.
     roi_align: "grid" (`GridRoIAlign`) or "torchvision" (`MultiScaleRoIAlign`, sampling_ratio 1).
     box_head: "flatten" (res5 -> fully connected + ReLU) or "pool" (res5 -> global average pool).
     Raises ValueError for an unknown roi_align / box_head, or widths GroupNorm (8 groups) cannot split.
