@@ -108,7 +108,7 @@ def _uses_online_rpn(modules: Any) -> bool:
         return bool(metadata["use_online_rpn"])
     method = (metadata.get("meta") or {}).get("method")
     if method == "oos":
-        return False  # O-OS keeps the pre-trained RPN (SPEC.md s6)
+        return False  # O-OS keeps the pre-trained RPN (docs/method.md#protocols)
     return modules.rpn is not None
 
 

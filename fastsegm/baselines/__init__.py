@@ -1,4 +1,5 @@
-"""Mask R-CNN baselines (SPEC.md s7): full, output layers, store features; time budgets; stream order.
+"""Mask R-CNN baselines (docs/method.md#baselines): full, output layers, store features; time
+budgets; stream order.
 
 finetune(baseline, pretrained_path, dataset, out_dir, num_classes, ...) -> FinetuneResult;
 FinetuneConfig / resolve_config (schedule); configure_trainable (freezing); SplitValidator

@@ -20,8 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "finetune", help="fine-tune a Mask R-CNN baseline (full / output_layers / store_features)",
         description="Fine-tune a pre-trained preset on a TARGET-TASK split as one of the paper's "
-                    "Mask R-CNN baselines (SPEC.md s7). Writes OUT/model.pt (the epoch with the best "
-                    "validation mAP50 segm, or the last budget's model), OUT/budget_{b}s.pt per time "
+                    "Mask R-CNN baselines (docs/method.md#baselines). Writes OUT/model.pt (the "
+                    "epoch with the best validation mAP50 segm, or the last budget's model), OUT/budget_{b}s.pt per time "
                     "budget, optionally OUT/one_epoch.pt, OUT/epochs.csv, OUT/timing.csv, RunMeta "
                     "JSON files beside the models and, last, OUT/models.json (the index `fastsegm predict "
                     "--models` reads); OUT/checkpoint.pt while it runs (resumed when present).")

@@ -2,8 +2,8 @@
 
 The clock (`train_seconds`) runs only around training steps (reading the images, the forward and
 backward pass, the update); validation, checkpoints and budget snapshots happen outside it, as
-SPEC.md s7 and the paper's Train Time ask. The process CPU time and torch's threads are taken with
-it, so the timing rows show whether the machine was loaded (fastsegm.timing.is_loaded). `store_features` first runs its stored-map pass, timed
+the paper's Train Time asks (docs/workflow.md#timing). The process CPU time and torch's threads
+are taken with it, so the timing rows show whether the machine was loaded (fastsegm.timing.is_loaded). `store_features` first runs its stored-map pass, timed
 on its own as phase `store_features`. Without budgets the run trains `epochs` epochs and keeps the
 epoch with the best validation mAP50 segm; with budgets it trains until the clock passes the last
 budget, saving the model as it passes each one. Reproducible and resumable: see run_state.py.

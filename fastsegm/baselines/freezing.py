@@ -1,6 +1,6 @@
 """Which parameters each Mask R-CNN baseline trains, and which output layers it re-initialises.
 
-SPEC.md s7 (Sec. IV-A, App. C):
+docs/method.md#baselines (Sec. IV-A, App. C):
 - `full`: everything trains except the stem, the first backbone stage and the normalisation layers
   (BatchNorm, GroupNorm, FrozenBatchNorm); the RPN output layers are warm-started from the
   FEATURE-TASK; the box predictor and the mask logits are new (the TARGET classes).

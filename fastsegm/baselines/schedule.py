@@ -1,4 +1,5 @@
-"""The baselines' optimiser and learning-rate schedule, and their settings (SPEC.md s7).
+"""The baselines' optimiser and learning-rate schedule, and their settings
+(docs/method.md#baselines).
 
 Paper defaults (authors' config): SGD with momentum 0.9, LR 5e-4, weight decay 1e-4, a linear
 warm-up over 500 iterations from LR / 3, no decay, batch 1 image, shuffled; epochs per dataset

@@ -1,4 +1,5 @@
-"""Training protocols Ours, Ours Serial, O-OS (SPEC.md s6) as data, their runner, training and tuning.
+"""Training protocols Ours, Ours Serial, O-OS (docs/method.md#protocols) as data, their runner,
+training and tuning.
 
 A protocol is a sequence of steps (fastsegm.protocols.protocol: Extract, Fit, InstallOnlineRPN)
 looked up by name (fastsegm.protocols.registry); `train_protocol` runs one trial over an n_B

@@ -33,7 +33,8 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--root", required=True, help="dataset folder")
     parser.add_argument("--config", action="append", default=[], metavar="YAML",
                         help="method config (the workflow writes results/RUN/DATASET/METHOD/settings.yaml); repeat to merge, later "
-                             "files win (e.g. the best.yaml of `fastsegm tune`); none: the spec's defaults")
+                             "files win (e.g. the best.yaml of `fastsegm tune`); none: the built-in defaults "
+                             "of docs/method.md#hyper-parameters")
     parser.add_argument("--seed", type=int, required=True, help="the trial's seed")
     parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
     parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
@@ -42,8 +43,8 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 def register(subparsers: argparse._SubParsersAction) -> None:
     train = subparsers.add_parser(
         "train", help="train the on-line modules of a protocol over an n_B sweep",
-        description="One trial of a protocol (SPEC.md s6): the feature pass at the largest n_B "
-                    "(re-sampled for the others), the on-line modules per n_B -> OUT/model_nB{n}.pt "
+        description="One trial of a protocol (docs/method.md#protocols): the feature pass at the "
+                    "largest n_B (re-sampled for the others), the on-line modules per n_B -> OUT/model_nB{n}.pt "
                     "(kind kernel_heads), OUT/timing.csv and, last, OUT/models.json (the index `fastsegm "
                     "predict --models` reads); caches under OUT/cache (reused when complete).")
     _add_common(train)

@@ -30,11 +30,12 @@ from fastsegm.config_files import read_yaml_mapping
 
 TOP_LEVEL_KEYS = ("protocols", "defaults", "datasets")
 SECTION_KEYS = ("BS", "n_B", "benchmark_n_B", "extraction", "heads")
-#: `extract_features` keyword settings a config may set (the spec's values are its defaults).
+#: `extract_features` keyword settings a config may set (its defaults are the method's,
+#: docs/method.md#hyper-parameters).
 EXTRACTION_KEYS = ("r", "float16", "shard_size", "batch_size", "rpn_pos_iou", "rpn_neg_iou",
                    "rpn_reg_iou", "det_pos_iou", "det_neg_iou", "pre_nms_top_n", "post_nms_top_n",
                    "nms_thresh")
-#: SPEC.md s2-s3 values where the config says nothing.
+#: The paper's BS and n_B where the config says nothing (docs/method.md#hyper-parameters).
 BUILTIN_SECTION: dict[str, Any] = {"BS": 2000, "n_B": [10], "benchmark_n_B": None, "extraction": {},
                                    "heads": {}}
 ALL_PROTOCOLS_KEY = "all"

@@ -1,4 +1,5 @@
-"""A training protocol as data: the ordered steps of SPEC.md s6, built from three kinds of parts.
+"""A training protocol as data: the ordered steps of docs/method.md#protocols, built from three
+kinds of parts.
 
 - `Extract(modules, proposals, phase)`: one feature pass over the training list sampling the
   given modules' features (`fastsegm.features.extract_features`); `proposals` says which RPN gives

@@ -1,4 +1,5 @@
-"""Protocol registry: name -> `Protocol`. Built in: Ours, Ours Serial, O-OS (SPEC.md s6).
+"""Protocol registry: name -> `Protocol`. Built in: Ours, Ours Serial, O-OS
+(docs/method.md#protocols).
 
 The three are the same parts (fastsegm.protocols.protocol) in a different order:
 

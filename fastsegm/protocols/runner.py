@@ -2,7 +2,8 @@
 
 `ProtocolRunner` executes any `Protocol` (fastsegm.protocols.protocol) for one trial:
 - `run_shared(n_B_max)`: the passes before the first fit, once, at the largest n_B of the sweep
-  (SPEC.md s2: sampling without replacement makes every smaller n_B a re-sample of that cache);
+  (docs/method.md#sampling: sampling without replacement makes every smaller n_B a re-sample of
+  that cache);
 - `run_n_B(n_B)`: the remaining steps at one n_B; a pass among them (Ours Serial's second pass,
   which needs the On-line RPN fitted at that n_B) runs once per n_B.
 Fitted modules can be memoised across calls (`memo`): `fastsegm tune` changes one module's

@@ -1,8 +1,8 @@
 """`train_protocol`: one trial of a protocol over an n_B sweep -> model files and a timing CSV.
 
 One trial = one seed: the shared feature pass runs once, at the largest n_B of the sweep, with
-that seed (SPEC.md s6); each n_B then re-samples the cache and fits its modules. Ours Serial's
-second pass depends on the On-line RPN fitted at each n_B, so it runs once per n_B.
+that seed (docs/method.md#protocols); each n_B then re-samples the cache and fits its modules.
+Ours Serial's second pass depends on the On-line RPN fitted at each n_B, so it runs once per n_B.
 
 Outputs in `out_dir`:
 - `model_nB{n}.pt` per n_B: a "kernel_heads" model file (fastsegm.heads) whose metadata holds the
@@ -73,7 +73,7 @@ def open_training_run(protocol: "str | Protocol", pretrained_path: str | os.Path
                       progress: bool = True) -> tuple[Any, dict[str, Any]]:
     """Load the network and the training split, resolve the settings, and build the runner.
 
-    config: method config (file path, mapping, list of them, or None for the spec's defaults).
+    config: method config (file path, mapping, list of them, or None for the built-in defaults).
     Returns (ProtocolRunner, context) where context holds protocol, settings, pretrained
     {path, sha256, metadata}, dataset {name, root, split, split_sha256, num_images}, device.
     Raises FileNotFoundError / ValueError naming the missing or bad file or setting.
@@ -171,7 +171,7 @@ def train_protocol(protocol: "str | Protocol", pretrained_path: str | os.PathLik
 
     protocol: a registered name ("ours", "ours_serial", "oos") or a Protocol. pretrained_path:
     a "pretrained" model file. dataset / root / split_file: manifest name, dataset folder,
-    training list. config: method config (path, mapping, list of them; None = the spec's
+    training list. config: method config (path, mapping, list of them; None = the built-in
     defaults). trial: 0-based trial index; seed: the trial's seed (sampling, centres).
     n_B_values: the sweep (None: the config's n_B). out_dir: where model files, timing.csv and
     (unless `cache_dir` is given) the caches go. cache_dir: the caches' root; each pass has its

@@ -1,4 +1,5 @@
-"""`tune_protocol`: sigma and lambda per module on the validation split (Sec. IV-A; SPEC.md s6).
+"""`tune_protocol`: sigma and lambda per module on the validation split (Sec. IV-A;
+docs/method.md#tuning).
 
 Coordinate search over a small grid: the modules are tuned one after the other, in the order the
 protocol fits them (RPN, detection, segmentation); for each, every (sigma, lambda) of the grid is
