@@ -1,4 +1,4 @@
-"""Anchor labelling of SPEC.md s2 on hand-made cases."""
+"""Anchor labelling of docs/method.md#sampling on hand-made cases."""
 
 import pytest
 import torch

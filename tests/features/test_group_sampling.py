@@ -1,4 +1,4 @@
-"""Uniform sampling without replacement inside groups (the quotas of SPEC.md s2)."""
+"""Uniform sampling without replacement inside groups (the quotas of docs/method.md#sampling)."""
 
 import torch
 

@@ -1,4 +1,5 @@
-"""Mask targets on the s x s grid and the floor(r * count) pixel sampling of SPEC.md s2 (F_s)."""
+"""Mask targets on the s x s grid and the floor(r * count) pixel sampling of F_s
+(docs/method.md#sampling)."""
 
 import torch
 

@@ -1,4 +1,5 @@
-"""RoI labelling of SPEC.md s2 (F_d): positives need their arg-max GT, per-class negatives, buffer."""
+"""RoI labelling of docs/method.md#sampling (F_d): positives need their arg-max GT, per-class
+negatives, buffer."""
 
 import torch
 

@@ -47,7 +47,8 @@ def test_m_larger_than_n_uses_all_points(generator, two_moons_like):
 
 
 def test_float32_agrees_with_float64_at_smallest_lambda():
-    """lambda = 1e-7 (SPEC.md s6) on features normalised to mean norm 20, sigma = 10."""
+    """lambda = 1e-7 (the smallest of docs/method.md#protocols) on features normalised to mean norm
+    20, sigma = 10."""
     g = torch.Generator().manual_seed(5)
     n, d, m = 2000, 64, 300
     codes = torch.randn(n + 500, 8, generator=g, dtype=torch.float64)

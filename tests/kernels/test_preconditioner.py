@@ -1,4 +1,4 @@
-"""The preconditioner works (SPEC.md s3), and this test would catch a lower-triangular factor."""
+"""The preconditioner works (docs/method.md#falkon), and this test would catch a lower-triangular factor."""
 
 import pytest
 import torch

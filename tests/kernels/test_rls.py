@@ -31,7 +31,7 @@ def test_targets_are_centred(linear_problem):
 
 
 def test_equals_zca_whitened_solve(linear_problem):
-    """The authors' solve: whiten the centred targets, ridge, un-whiten (SPEC.md s4)."""
+    """The authors' solve: whiten the centred targets, ridge, un-whiten (docs/method.md#box-refinement)."""
     X, T, _, _ = linear_problem
     g = torch.Generator().manual_seed(5)
     T = T + 0.5 * torch.randn(T.shape, generator=g, dtype=torch.float64) @ torch.randn(4, 4, generator=g, dtype=torch.float64)

@@ -10,7 +10,7 @@ from fastsegm.protocols.method_config import load_method_config, merge, resolve_
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "workflow" / "config"
 
-#: SPEC.md s6, per (dataset, protocol): n_B, then (lambda, sigma) of rpn, detection, segmentation.
+#: docs/method.md#protocols, per (dataset, protocol): n_B, then (lambda, sigma) of rpn, detection, segmentation.
 PAPER_TABLE = {
     ("ycbv", "ours"): (10, (1e-3, 50), (1e-5, 15), (1e-6, 10)),
     ("ycbv", "ours_serial"): (8, (1e-3, 50), (1e-5, 10), (1e-7, 25)),
@@ -69,7 +69,7 @@ def test_sections_merge_defaults_then_dataset_then_protocol():
     oos = resolve_protocol_config(config, "synth_ycbv", "oos")
     assert oos["n_B"] == [2, 4] and oos["heads"]["detection"]["M"] == 1000
     other = resolve_protocol_config(config, "synth_ho3d", "ours")
-    assert other["BS"] == 100 and other["heads"]["rpn"]["lambda"] == 1e-3  # the spec's default
+    assert other["BS"] == 100 and other["heads"]["rpn"]["lambda"] == 1e-3  # the built-in default
     assert resolve_protocol_config(None, "ycbv", "ours")["BS"] == 2000
 
 

@@ -11,6 +11,9 @@ from fastsegm.reporting.report import build_report
 from fastsegm.reporting.tidy import load_tables, tabulate
 from reporting_fakes import paper_methods, write_methods, write_published_results
 
+#: Design documents the repository does not ship: the report must not cite them (built from parts so
+#: that this file does not cite them either; tests/test_docs_references.py checks the tracked files).
+ABSENT_DOCUMENTS = tuple(name + ".md" for name in ("SPEC", "DESIGN", "DATA_FORMATS", "STYLE"))
 SECTIONS = ("# fastsegm report: run paperfake", "## Summary of the claims", "## Inputs", "## Tables",
             "## Figures", "## Timings", "## Claims", "## Provenance")
 
@@ -59,7 +62,7 @@ def test_report_md_has_every_section_table_figure_and_flag(paper_report):
     text = (root / "out" / "report.md").read_text()
     for section in SECTIONS:
         assert section in text, section
-    assert "SPEC.md" not in text
+    assert not any(name in text for name in ABSENT_DOCUMENTS)
     assert "- scoring (docs/evaluation.md): PASCAL VOC 2007 11-point mAP; AP convention not recorded" in text
     assert "COCO cross-check: pycocotools' AP at IoU 0.5 / 0.7" in text
     for table in report.tables:

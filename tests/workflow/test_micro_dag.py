@@ -17,6 +17,10 @@ from fastsegm.plan import BASE_VARIANT
 
 from .conftest import MICRO, planned_jobs, snakemake
 
+#: Design documents the repository does not ship: the report must not cite them (built from parts so
+#: that this file does not cite them either; tests/test_docs_references.py checks the tracked files).
+ABSENT_DOCUMENTS = tuple(name + ".md" for name in ("SPEC", "DESIGN", "DATA_FORMATS", "STYLE"))
+
 
 def test_every_rule_runs_and_the_report_is_built(micro_run):
     workdir, plan, _ = micro_run
@@ -33,7 +37,7 @@ def test_every_rule_runs_and_the_report_is_built(micro_run):
                   "evaluate_predictions", "tabulate_results", "render_report"):
         assert stage in stages, stage
     report = (workdir / plan.figures / "report.md").read_text()
-    assert "## Claims" in report and "SPEC.md" not in report
+    assert "## Claims" in report and not any(name in report for name in ABSENT_DOCUMENTS)
 
 
 def test_a_second_run_does_nothing(micro_run):
