@@ -100,7 +100,8 @@ class RpnSamples:
 
     locations: (L,) int64 distinct level-concatenated locations whose F_r vectors are stored
     (anchors of different types at one location share one vector). pos_row / pos_type: (P,)
-    row in `locations` and anchor type of each positive; pos_target: (P, 4) float32 s4 deltas.
+    row in `locations` and anchor type of each positive; pos_target: (P, 4) float32 box
+    deltas (`encode_deltas`).
     neg_row / neg_type: (Q,) the sampled negatives. reg_*: the regression samples when they differ
     from the positives (reg_iou set), else None.
     """

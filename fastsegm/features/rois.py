@@ -66,7 +66,7 @@ class RoiSamples:
 
     rois: (S,) int64 indices (into the image's proposals + GT list) of the distinct selected RoIs,
     whose F_d vectors are stored. pos_row / pos_class / pos_target: (P,), (P,), (P, 4) positives
-    with s4 deltas to their arg-max GT. neg_row / neg_class: (Q,) sampled negatives of the
+    with box deltas (`encode_deltas`) to their arg-max GT. neg_row / neg_class: (Q,) sampled negatives of the
     present classes. buffer_row: (B,) the shared per-image buffer for the absent classes.
     """
 
