@@ -1,5 +1,6 @@
 # The paper's claims, as checks the report decides from each run's own numbers, per dataset. Edit
-# the comparators and tolerances here; the report prints which numbers decided each.
+# the comparators and tolerances here; the report prints which numbers decided each. What each
+# claim means and how a check is decided: docs/claims.md.
 #
 # Cells name the paper's methods (roles): `ours`, `ours_serial`, `oos`, `incremental` (protocols
 # with the falkon head), `full`, `output_layers`, `store_features` (baselines) are benchmark

@@ -147,7 +147,8 @@ def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
     paper_status = {(c.dataset, c.claim): c.verdict for c in report.paper_claims}
     tol = spec["tolerance"]
     lines = ["## Claims", "",
-             f"The paper's claims, decided from this run's numbers with the checks of `{spec['where']}`, "
+             f"The paper's claims (docs/claims.md), decided from this run's numbers with the checks of "
+             f"`{spec['where']}`, "
              f"each on the methods that play the paper's ones (protocols with the {PAPER_HEAD} head, the baselines); "
              f"tol = max({tol['floor']:g} point, the {'larger std of the two methods' if tol['std'] == 'larger' else 'floor only'}); "
              "mAPs are compared by their mean over trials, times by their median. A row that stands in for a "
