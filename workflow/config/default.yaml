@@ -2,7 +2,8 @@
 # from nothing on 2 CPU cores. Synthetic datasets in the real formats, a tiny_c4 Mask R-CNN
 # pre-trained on the synthetic FEATURE-TASK inside the DAG, then every method of the paper on both
 # synthetic TARGET-TASKs. Every key is described, with its default, in
-# workflow/schemas/config.schema.yaml; docs/workflow.md explains the grid.
+# workflow/schemas/config.schema.yaml; docs/workflow.md explains the grid, and
+# docs/method.md#departures lists where the tiny values below depart from the paper's.
 
 # Outputs go to results/tiny/ and paper_figures/tiny/.
 run: tiny
