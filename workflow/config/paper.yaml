@@ -4,8 +4,8 @@
 #   snakemake --cores N --configfile workflow/config/paper.yaml \
 #       --config ycbv_root=DIR ho3d_root=DIR coco_weights=FILE
 # On a cluster add `--profile workflow/profiles/slurm`. Every key is described in
-# workflow/schemas/config.schema.yaml; docs/workflow.md explains the grid, docs/method.md#hyper-parameters
-# the settings, docs/data_formats.md#split-rules the splits.
+# workflow/schemas/config.schema.yaml; docs/workflow.md explains the grid,
+# docs/method.md#hyper-parameters the settings, docs/data_formats.md#split-rules the splits.
 run: paper
 synthetic: {enabled: false}
 target_datasets: [ycbv, ho3d]
