@@ -35,7 +35,7 @@ def test_format_hms_rejects_negative():
         format_hms(-1)
 
 
-def test_published_matches_spec_s11_headline_numbers():
+def test_published_matches_the_papers_headline_numbers():
     published = load_published()
     bench = published["benchmark"]
     assert bench["ycbv"]["ours"]["mAP50_segm"] == [83.06, 0.92]
