@@ -8,6 +8,7 @@ in torch, torchvision or pycocotools.
 from __future__ import annotations
 
 import importlib
+import types
 from typing import Any, Callable, Mapping
 
 
@@ -17,8 +18,15 @@ def lazy_getattr(package: str, names: Mapping[str, str], namespace: dict[str, An
 
     def __getattr__(name: str) -> Any:
         if name in names:
-            value = getattr(importlib.import_module(names[name]), name)
+            module = importlib.import_module(names[name])
+            value = getattr(module, name)
             namespace[name] = value
+            # Importing a submodule binds it in the package under its own name, over a public
+            # name it shares (fastsegm.baselines.finetune, the function, in the module of that
+            # name): give the other names of the same module their values back.
+            for other, path in names.items():
+                if path == names[name] and isinstance(namespace.get(other), types.ModuleType):
+                    namespace[other] = getattr(module, other)
             return value
         raise AttributeError(f"module {package!r} has no attribute {name!r}")
 

@@ -23,7 +23,7 @@ _LAZY = {
     "SplitValidator": "fastsegm.baselines.validation",
     "predict_records": "fastsegm.baselines.validation",
     "FinetuneResult": "fastsegm.baselines.finetune",
-    "build_target_model": "fastsegm.baselines.finetune",
+    "build_target_model": "fastsegm.baselines.training_step",
     "finetune": "fastsegm.baselines.finetune",
 }
 

@@ -103,3 +103,15 @@ def test_predict_refuses_an_unfinished_checkpoint(micro_data, pretrained, tmp_pa
     with pytest.raises(ValueError, match="resumable fine-tuning checkpoint"):
         predict_split(checkpoint, "synth_ycbv", micro_data["root"], micro_data["test"], tmp_path / "p.json",
                       progress=False)
+
+
+def test_finetune_is_the_function_whichever_name_is_imported_first():
+    """The submodule fastsegm.baselines.finetune shares its name with the function it exports:
+    importing it through another name must not leave the package's `finetune` a module."""
+    import subprocess
+    import sys
+
+    code = ("import types, fastsegm.baselines as b; b.FinetuneResult; b.build_target_model; "
+            "from fastsegm.baselines import finetune; "
+            "raise SystemExit(isinstance(finetune, types.ModuleType) or not callable(finetune))")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
