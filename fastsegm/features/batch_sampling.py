@@ -39,6 +39,9 @@ class SamplingSettings:
     rpn_reg_iou: float | None = None
     det_pos_iou: float = 0.6
     det_neg_iou: float = 0.3
+    # "iou": the positives are the RoIs above det_pos_iou (the paper); "gt": the GT boxes only
+    # (the authors' code), the RoIs above det_pos_iou being the regression samples.
+    det_positives: str = "iou"
     float16: bool = True
 
 
@@ -104,7 +107,7 @@ def _add_detection(records, npass: NetworkPass, features, proposals, image_sizes
         rois = torch.cat([proposals[i], gt_boxes[i]])
         chosen = sample_rois(rois, gt_boxes[i], gt_labels[i], settings.quota,
                              generator_for(settings.seed, index, PART_STREAMS["detection"]),
-                             settings.det_pos_iou, settings.det_neg_iou)
+                             settings.det_pos_iou, settings.det_neg_iou, settings.det_positives)
         chosen_all.append(chosen)
         boxes.append(rois[chosen.rois])
     counts = [b.shape[0] for b in boxes]
@@ -122,6 +125,10 @@ def _add_detection(records, npass: NetworkPass, features, proposals, image_sizes
         record["detection.neg_row"] = _index(chosen.neg_row)
         record["detection.neg_class"] = _index(chosen.neg_class)
         record["detection.buffer_row"] = _index(chosen.buffer_row)
+        if chosen.reg_row is not None:
+            record["detection.reg_row"] = _index(chosen.reg_row)
+            record["detection.reg_class"] = _index(chosen.reg_class)
+            record["detection.reg_target"] = chosen.reg_target.cpu()
 
 
 def _add_segmentation(records, npass: NetworkPass, features, image_sizes, gt_boxes, indices,

@@ -9,7 +9,8 @@ Layout of a cache folder:
 
 Tensor names are `<part>.<field>`: parts `image` (index, id), `gt` (image, label), `rpn`
 (features, row_image, location, pos_row/type/target, neg_row/type, optional reg_*), `detection`
-(features, row_image, box in the resized frame, pos_row/class/target, neg_row/class, buffer_row),
+(features, row_image, box in the resized frame, pos_row/class/target, neg_row/class, buffer_row,
+optional reg_row/class/target when the positives are the GT boxes only),
 `segmentation` (features, row_image, class, instance, pixel = y * s + x, positive).
 A field ending in `_row` holds row indices into the same part's `features`, local to its shard
 (or to its image while one image's record is built); `concat_records` shifts them when it joins

@@ -29,6 +29,7 @@ from fastsegm.features.batch_sampling import SamplingSettings, sample_batch
 from fastsegm.features.cache import (MANIFEST_NAME, CacheManifest, concat_records, json_normal,
                                      remove_cache_files, write_shard)
 from fastsegm.features.network_pass import NetworkPass, frozen, proposal_settings, rpn_test_selection
+from fastsegm.features.rois import check_detection_positives
 from fastsegm.models.taps import FeatureTaps
 from fastsegm.provenance import collect, device_description
 from fastsegm.timing import PhaseTimer, check_phase, untimed
@@ -69,7 +70,7 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
                      batch_size: int = 1, progress: bool = True, resume: bool = True,
                      classes: Sequence[int] | None = None, rpn_pos_iou: float = 0.7,
                      rpn_neg_iou: float = 0.3, rpn_reg_iou: float | None = None,
-                     det_pos_iou: float = 0.6, det_neg_iou: float = 0.3,
+                     det_pos_iou: float = 0.6, det_neg_iou: float = 0.3, det_positives: str = "iou",
                      pre_nms_top_n: int | None = None, post_nms_top_n: int | None = None,
                      nms_thresh: float | None = None,
                      phase: str = "extraction", extra_config: dict[str, Any] | None = None,
@@ -85,7 +86,9 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     shard file. batch_size: images per forward pass. resume: continue a partial cache with the
     same config (False: start over). classes: the target task's class ids (default: the labels
     seen). *_iou: the thresholds of docs/method.md#sampling (rpn_reg_iou None = regression
-    samples are the positives). pre/post_nms_top_n, nms_thresh: the RPN's test-mode proposal selection for the
+    samples are the positives). det_positives: the detection classifiers' positives, "iou" (the
+    RoIs above det_pos_iou, the paper) or "gt" (the GT boxes only, the authors' code; the RoIs
+    above det_pos_iou are then the regression samples alone). pre/post_nms_top_n, nms_thresh: the RPN's test-mode proposal selection for the
     pass (None: the model's own, `rpn_test_selection`: the selection the model predicts with). phase: timing phase name recorded in the manifest ("extraction", "extraction_serial").
     extra_config: identifying entries (dataset, split checksum, model file) stored in the config,
     so a cache made from other inputs is caught as a mismatch.
@@ -94,6 +97,7 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     """
     modules = _check_modules(modules)
     check_phase(phase, "extract_features")
+    check_detection_positives(det_positives)
     if proposals not in PROPOSAL_SOURCES:
         raise ValueError(f"proposals must be one of {PROPOSAL_SOURCES}, got {proposals!r}")
     if not 0.0 < r <= 1.0:
@@ -110,7 +114,8 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     quota = negative_quota(n_B_max, BS, num_images)
     settings = SamplingSettings(quota=quota, seed=int(seed), r=float(r), rpn_pos_iou=rpn_pos_iou,
                                 rpn_neg_iou=rpn_neg_iou, rpn_reg_iou=rpn_reg_iou,
-                                det_pos_iou=det_pos_iou, det_neg_iou=det_neg_iou, float16=float16)
+                                det_pos_iou=det_pos_iou, det_neg_iou=det_neg_iou,
+                                det_positives=det_positives, float16=float16)
     out_dir = Path(out_dir)
     with untimed("cache identity: the network's fingerprint, an earlier cache opened and verified"):
         config = {

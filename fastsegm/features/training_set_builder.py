@@ -101,6 +101,11 @@ def _detection(t, classes, num_images, quota, n_B, BS, shuffle, dtype, gen) -> d
     class_rows = _split_by_key(neg_class[kept], neg_row[kept])
     class_ranks = _split_by_key(neg_class[kept], neg_rank)
     positives = _by_key(t["detection.pos_class"].long())
+    # det_positives "gt": the regression samples are stored apart from the (GT-only) positives.
+    has_reg = "detection.reg_row" in t
+    regression = _by_key(t["detection.reg_class"].long()) if has_reg else positives
+    reg_rows, reg_targets = (("detection.reg_row", "detection.reg_target") if has_reg
+                             else ("detection.pos_row", "detection.pos_target"))
     empty = torch.zeros(0, dtype=torch.int64)
     out = {}
     for c in classes:
@@ -110,13 +115,14 @@ def _detection(t, classes, num_images, quota, n_B, BS, shuffle, dtype, gen) -> d
         # Stream order: image by image, each image's draws in their random order.
         rows = rows[torch.argsort(row_image[rows] * (quota + 1) + ranks, stable=True)]
         pos = positives.get(c, empty)
-        if rows.numel() == 0 and pos.numel() == 0:
+        reg = regression.get(c, empty)
+        if rows.numel() == 0 and pos.numel() == 0 and reg.numel() == 0:
             continue
         pool = _stage2(rows, n_B, BS, shuffle, gen)
-        pos_features = feats[t["detection.pos_row"][pos].long()].to(dtype)
-        out[c] = ClassifierData(positives=pos_features, negative_batches=_batches(feats[pool].to(dtype), BS),
-                                reg_features=pos_features,
-                                reg_targets=t["detection.pos_target"][pos].to(torch.float32))
+        out[c] = ClassifierData(positives=feats[t["detection.pos_row"][pos].long()].to(dtype),
+                                negative_batches=_batches(feats[pool].to(dtype), BS),
+                                reg_features=feats[t[reg_rows][reg].long()].to(dtype),
+                                reg_targets=t[reg_targets][reg].to(torch.float32))
     return out
 
 

@@ -33,8 +33,8 @@ SECTION_KEYS = ("BS", "n_B", "benchmark_n_B", "extraction", "heads")
 #: `extract_features` keyword settings a config may set (its defaults are the method's,
 #: docs/method.md#hyper-parameters).
 EXTRACTION_KEYS = ("r", "float16", "shard_size", "batch_size", "rpn_pos_iou", "rpn_neg_iou",
-                   "rpn_reg_iou", "det_pos_iou", "det_neg_iou", "pre_nms_top_n", "post_nms_top_n",
-                   "nms_thresh")
+                   "rpn_reg_iou", "det_pos_iou", "det_neg_iou", "det_positives", "pre_nms_top_n",
+                   "post_nms_top_n", "nms_thresh")
 #: The paper's BS and n_B where the config says nothing (docs/method.md#hyper-parameters).
 BUILTIN_SECTION: dict[str, Any] = {"BS": 2000, "n_B": [10], "benchmark_n_B": None, "extraction": {},
                                    "heads": {}}
@@ -135,6 +135,13 @@ def resolve_protocol_config(method_config: Mapping[str, Any] | None, dataset: st
     if benchmark not in n_B:
         raise ValueError(f"{where}: benchmark_n_B {benchmark!r} is not one of n_B {n_B}")
     extraction = _check_keys(section["extraction"], EXTRACTION_KEYS, f"{where}: extraction")
+    if "det_positives" in extraction:
+        from fastsegm.features.rois import check_detection_positives
+
+        try:
+            check_detection_positives(extraction["det_positives"])
+        except ValueError as exc:
+            raise ValueError(f"{where}: extraction.{exc}") from None
     try:
         heads = resolve_config(section["heads"])
     except ValueError as exc:

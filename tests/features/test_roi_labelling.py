@@ -69,3 +69,30 @@ def test_image_without_gt_has_only_a_buffer():
     samples = sample_rois(rois, torch.zeros(0, 4), torch.zeros(0, dtype=torch.int64), 2, generator_for(1))
     assert samples.pos_row.numel() == 0 and samples.neg_row.numel() == 0
     assert samples.buffer_row.numel() == 2
+
+
+def test_gt_positives_keep_the_iou_rule_for_the_regressors():
+    """det_positives 'gt' (the authors' code): the classifier positives are the GT boxes only; the
+    regression samples and every negative draw are those of the paper's IoU rule."""
+    import pytest
+
+    torch.manual_seed(0)
+    xy = torch.rand(60, 2) * 80
+    proposals = torch.cat([xy, xy + 10 + torch.rand(60, 2) * 30], dim=1)
+    rois = torch.cat([proposals, boxes([8, 0, 48, 40]), GT])  # one proposal at IoU 0.67 to GT 0
+    by_iou = sample_rois(rois, GT, LABELS, 4, generator_for(0))
+    by_gt = sample_rois(rois, GT, LABELS, 4, generator_for(0), positives="gt")
+    assert by_iou.reg_row is None and by_gt.reg_row is not None
+    gt_rows = torch.arange(rois.shape[0] - 2, rois.shape[0])
+    assert torch.equal(by_gt.rois[by_gt.pos_row], gt_rows) and by_gt.pos_class.tolist() == [1, 2]
+    assert by_iou.pos_row.numel() > 2  # the IoU rule has more positives than the GT boxes
+    # Regression samples = the IoU rule's positives, with the same targets.
+    assert torch.equal(by_gt.rois[by_gt.reg_row], by_iou.rois[by_iou.pos_row])
+    assert torch.equal(by_gt.reg_class, by_iou.pos_class) and torch.equal(by_gt.reg_target, by_iou.pos_target)
+    # The same negatives and buffer (row indices may differ: the stored RoI sets are the same).
+    assert torch.equal(by_gt.rois, by_iou.rois)
+    assert torch.equal(by_gt.rois[by_gt.neg_row], by_iou.rois[by_iou.neg_row])
+    assert torch.equal(by_gt.neg_class, by_iou.neg_class)
+    assert torch.equal(by_gt.rois[by_gt.buffer_row], by_iou.rois[by_iou.buffer_row])
+    with pytest.raises(ValueError, match="det_positives must be one of \\['iou', 'gt'\\], got 'all'"):
+        sample_rois(rois, GT, LABELS, 4, generator_for(0), positives="all")

@@ -136,3 +136,27 @@ def test_builder_errors(cache_dir, small_model, dataset, tmp_path):
         build_training_set(tmp_path, n_B=1, BS=4, modules=("rpn", "detection"))
     only_rpn = build_training_set(tmp_path, n_B=1, BS=4)
     assert only_rpn.detection is None and only_rpn.segmentation is None and only_rpn.rpn is not None
+
+
+def test_gt_positives_are_recorded_and_keep_the_regression_samples(cache_dir, small_model, dataset, tmp_path):
+    """det_positives 'gt': each class's positives are its GT boxes; its regressors and negatives
+    are those of the paper's IoU rule (cache_dir, same seed)."""
+    model, taps = small_model
+    manifest = extract_features(model, taps, dataset, tmp_path, n_B_max=N_B_MAX, BS=BS, seed=2,
+                                float16=False, progress=False, modules=("detection",), det_positives="gt")
+    assert manifest.config["det_positives"] == "gt"
+    assert load_cache(cache_dir)[0].config["det_positives"] == "iou"
+    by_gt = build_training_set(tmp_path, n_B=2, BS=BS, seed=0).detection.classifiers
+    by_iou = build_training_set(cache_dir, n_B=2, BS=BS, seed=0).detection.classifiers
+    labels = torch.cat([torch.as_tensor(dataset[i].labels).reshape(-1) for i in range(len(dataset))])
+    assert set(by_gt) == set(by_iou)
+    assert sum(d.positives.shape[0] for d in by_gt.values()) < sum(d.positives.shape[0] for d in by_iou.values())
+    for c, data in by_gt.items():
+        assert data.positives.shape[0] == int((labels == c).sum())
+        assert rows(data.positives) <= rows(by_iou[c].positives)
+        assert torch.equal(data.reg_features, by_iou[c].reg_features)
+        assert torch.equal(data.reg_targets, by_iou[c].reg_targets)
+        assert torch.equal(all_negatives(data), all_negatives(by_iou[c]))
+    with pytest.raises(ValueError, match="det_positives must be one of"):
+        extract_features(model, taps, dataset, tmp_path / "bad", n_B_max=1, BS=BS, seed=2, progress=False,
+                         det_positives="GT")

@@ -88,6 +88,8 @@ def test_later_files_win(tmp_path):
     ({"datasets": {"synth_ycbv": {"ours-serial": {}}}}, r"datasets.synth_ycbv: unknown key\(s\) \['ours-serial'\]"),
     ({"datasets": {"synth_ycbv": {"ours": {"heads": {"rpn": {"sigmas": 1}}}}}}, r"unknown key\(s\) \['sigmas'\]"),
     ({"defaults": {"extraction": {"radius": 0.3}}}, r"extraction: unknown key\(s\) \['radius'\]"),
+    ({"defaults": {"extraction": {"det_positives": "all"}}},
+     r"ours on synth_ycbv: extraction.det_positives must be one of \['iou', 'gt'\], got 'all'"),
     ({"defaults": {"n_B": [2, 0]}}, "n_B must be a positive integer"),
     ({"defaults": {"n_B": [2, 5], "benchmark_n_B": 4}}, "benchmark_n_B 4 is not one of n_B"),
     ({"defaults": {"BS": 0}}, "BS must be a positive integer"),

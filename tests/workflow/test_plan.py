@@ -50,6 +50,8 @@ def test_defaults_fill_missing_keys():
      "protocol_settings.defaults.heads.rpn.sigma"),
     ({"baseline_settings": {"lr": "1e-3"}}, "baseline_settings.lr"),
     ({"baseline_settings": {"hflip": False}}, "baseline_settings"),
+    ({"protocol_settings": {"defaults": {"extraction": {"det_positives": "GT"}}}},
+     "protocol_settings.defaults.extraction.det_positives"),
     ({"pretrain": {"settings": {"hflip": "no"}}}, "pretrain.settings.hflip"),
     ({"methods": {"ours": {"protocol": "ours", "settings": {"heads": {"rpn": {"sigm": 5}}}}}},
      "methods.ours.settings.heads.rpn"),

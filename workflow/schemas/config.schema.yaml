@@ -48,6 +48,13 @@ $defs:
           rpn_reg_iou: {type: [number, "null"], description: Regression sample IoU (null = the positives).}
           det_pos_iou: {type: number, description: RoI positive IoU (> 0.6).}
           det_neg_iou: {type: number, description: RoI negative IoU (< 0.3).}
+          det_positives:
+            type: string
+            enum: [iou, gt]
+            description: >-
+              The detection classifiers' positives (default iou): iou = the RoIs above det_pos_iou
+              (the paper, also the regression samples); gt = the GT boxes only (the authors' code;
+              the RoIs above det_pos_iou are then the regression samples alone).
           pre_nms_top_n: {$ref: "#/$defs/positive_int", description: Proposals before NMS.}
           post_nms_top_n: {$ref: "#/$defs/positive_int", description: Proposals after NMS.}
           nms_thresh: {type: number, description: Proposal NMS IoU.}
