@@ -25,7 +25,7 @@ from fastsegm.baselines.freezing import check_baseline, configure_trainable, set
 from fastsegm.baselines.run_state import (CHECKPOINT_NAME, RunState, checkpoint_state, load_checkpoint,
                                           save_checkpoint)
 from fastsegm.baselines.schedule import (FinetuneConfig, epoch_order, iterations_per_epoch,
-                                         learning_rate, make_optimizer)
+                                         learning_rate, make_optimizer, set_learning_rate)
 from fastsegm.baselines.stored_maps import StoredMaps
 from fastsegm.baselines.training_step import batch_losses, build_target_model
 from fastsegm.baselines.validation import SELECTION_METRIC
@@ -140,10 +140,10 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
     meta = (meta or RunMeta()).replace(method=method or baseline, head=None, seed=int(seed),
                                        shuffle=bool(shuffle), budget_s=None)
 
-    model, taps, record = build_target_model(pretrained_path, num_classes, seed)
+    model, taps, record = build_target_model(pretrained_path, num_classes, seed, config.network_options())
     trainable = configure_trainable(model, taps, baseline, seed)
     model.to(device)
-    optimizer = make_optimizer(model.parameters(), config)
+    optimizer = make_optimizer(model.named_parameters(), config)
     per_epoch = iterations_per_epoch(num_images, config.batch_size)
     warmup = config.warmup_length(per_epoch)
     total_steps = (config.budget_max_epochs if budgets else config.epochs) * per_epoch
@@ -200,8 +200,7 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
         if epoch not in orders:
             orders = {epoch: epoch_order(num_images, seed, epoch, shuffle)}
         indices = orders[epoch][position * config.batch_size:(position + 1) * config.batch_size]
-        for group in optimizer.param_groups:
-            group["lr"] = learning_rate(config, step, warmup)
+        set_learning_rate(optimizer, learning_rate(config, step, warmup))
         _sync(device)
         state.threads = max(state.threads or 0, torch.get_num_threads())
         began, cpu_began = time.perf_counter(), time.process_time()

@@ -76,15 +76,29 @@ def sampler_seed(seed: int, step: int) -> int:
     return (int(seed) * 1_000_003 + int(step) * 7_919 + 29) % (2 ** 63)
 
 
-def build_target_model(pretrained_path: str | os.PathLike, num_classes: int, seed: int):
+def build_target_model(pretrained_path: str | os.PathLike, num_classes: int, seed: int,
+                       network_options: Mapping[str, Any] | None = None):
     """The pre-trained preset rebuilt for `num_classes` (with background), FEATURE-TASK weights
     loaded (class-count-dependent output layers left new). Returns (model, taps, preset record).
-    Raises FileNotFoundError / ValueError naming the file."""
+
+    network_options: preset options that replace the pre-trained network's, e.g.
+    `FinetuneConfig.network_options()` (the training-mode proposal selection and the box NMS of
+    docs/method.md#baselines); they go into the returned record, so a fine-tuned model file
+    rebuilds with them. Raises FileNotFoundError / ValueError naming the file, or ValueError
+    naming the setting when the preset takes no such option."""
+    from fastsegm.models.presets import unsupported_options
+
     metadata = load_model_file(pretrained_path, expected_kind="pretrained").metadata
     record = metadata.get("preset")
     if not isinstance(record, Mapping) or "name" not in record:
         raise ValueError(f"{pretrained_path}: metadata has no 'preset' record; cannot rebuild the network")
-    options = dict(record.get("options") or {})
+    network_options = dict(network_options or {})
+    unsupported = unsupported_options(record["name"], network_options)
+    if unsupported:
+        raise ValueError(f"finetune config: preset {record['name']!r} has no option "
+                         f"{', '.join(unsupported)}; set {', '.join(unsupported)} to null to keep the "
+                         f"network's own")
+    options = {**dict(record.get("options") or {}), **network_options}
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(int(seed))
         model, taps = build_preset(record["name"], num_classes, pretrained_path, **options)

@@ -52,12 +52,23 @@ def _builder(name: str) -> Builder:
         raise ValueError(f"unknown preset {name!r}; known presets: {sorted(PRESETS)}") from None
 
 
-def _check_options(name: str, builder: Builder, options: dict[str, Any]) -> None:
+def _unknown_options(builder: Builder, options: Any) -> list[str]:
     parameters = inspect.signature(builder).parameters
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
-        return  # the builder forwards extra options (to torchvision, which checks them)
-    unknown = sorted(set(options) - set(parameters) - {"num_classes"})
+        return []  # the builder forwards extra options (to torchvision, which checks them)
+    return sorted(set(options) - set(parameters) - {"num_classes"})
+
+
+def unsupported_options(name: str, options: Any) -> list[str]:
+    """The names among `options` that preset `name`'s builder does not take (sorted). Raises
+    ValueError for an unknown preset."""
+    return _unknown_options(_builder(name), options)
+
+
+def _check_options(name: str, builder: Builder, options: dict[str, Any]) -> None:
+    unknown = _unknown_options(builder, options)
     if unknown:
+        parameters = inspect.signature(builder).parameters
         known = sorted(set(parameters) - {"num_classes"})
         raise ValueError(f"preset {name!r} has no option(s) {unknown}; its options are {known}")
 

@@ -2,8 +2,12 @@
 
 Both use FrozenBatchNorm2d and freeze the stem and res2, as torchvision does for pre-trained
 detection backbones; the test-mode proposal selection is the authors' (pre-NMS 1000, NMS 0.7,
-post-NMS 300; docs/method.md#network-and-feature-taps). `weights=None` builds them randomly
-initialised without touching the network.
+post-NMS 300; docs/method.md#network-and-feature-taps). The training-mode selection (pre-NMS 2000
+per level with FPN, post-NMS 2000 per image) and the box predictor's NMS (0.5) stay torchvision's
+for the FEATURE-TASK network; the fine-tuning baselines pass the authors' 1000 / 300 and 0.3 as
+options (`rpn_pre_nms_top_n_train`, `rpn_post_nms_top_n_train`, `box_nms_thresh`,
+docs/method.md#baselines). `weights=None` builds them randomly initialised without touching the
+network.
 """
 
 from __future__ import annotations

@@ -96,9 +96,11 @@ def _init_convs(module: nn.Module) -> None:
 def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bottleneck: int = 64,
                   mask_width: int = 64, anchor_sizes: Sequence[int] = TINY_ANCHOR_SIZES,
                   aspect_ratios: Sequence[float] = TINY_ASPECT_RATIOS, min_size: int = 120,
-                  max_size: int = 160, box_pool_size: int = 8, rpn_post_nms_top_n_train: int = 500,
+                  max_size: int = 160, box_pool_size: int = 8, rpn_pre_nms_top_n_train: int = 1000,
+                  rpn_post_nms_top_n_train: int = 500,
                   rpn_post_nms_top_n_test: int = TINY_TEST_PROPOSALS,
                   box_batch_size_per_image: int = 128, box_detections_per_img: int = 100,
+                  box_nms_thresh: float = 0.5,
                   roi_align: str = "grid", box_head: str = "flatten") -> tuple[MaskRCNN, FeatureTaps]:
     """A randomly initialised tiny C4 Mask R-CNN and its feature taps.
 
@@ -109,7 +111,11 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
     Test-mode proposals: pre-NMS 1000 and NMS 0.7 as in the paper, post-NMS
     `rpn_post_nms_top_n_test` (see TINY_TEST_PROPOSALS and docs/method.md#departures; 300 gives
     the paper's selection); training samples fewer proposals and RoIs than torchvision's defaults
-    because the images hold few objects.
+    because the images hold few objects (pre-NMS `rpn_pre_nms_top_n_train` 1000, post-NMS
+    `rpn_post_nms_top_n_train` 500 per image). box_nms_thresh: the box predictor's test-time
+    per-class NMS IoU (torchvision's 0.5). The fine-tuning baselines replace the training
+    selection and the box NMS with their settings (docs/method.md#baselines: the authors'
+    1000 / 300 and 0.3).
     roi_align: "grid" (`GridRoIAlign`) or "torchvision" (`MultiScaleRoIAlign`, sampling_ratio 1).
     box_head: "flatten" (res5 -> fully connected + ReLU) or "pool" (res5 -> global average pool).
     Raises ValueError for an unknown roi_align / box_head, or widths GroupNorm (8 groups) cannot split.
@@ -136,13 +142,14 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
         min_size=min_size,
         max_size=max_size,
         size_divisible=TINY_STRIDE,  # 160x120 needs no padding
-        rpn_pre_nms_top_n_train=1000,
-        rpn_post_nms_top_n_train=rpn_post_nms_top_n_train,
+        rpn_pre_nms_top_n_train=int(rpn_pre_nms_top_n_train),
+        rpn_post_nms_top_n_train=int(rpn_post_nms_top_n_train),
         rpn_pre_nms_top_n_test=1000,
         rpn_post_nms_top_n_test=int(rpn_post_nms_top_n_test),
         rpn_nms_thresh=0.7,
         box_batch_size_per_image=box_batch_size_per_image,
         box_detections_per_img=box_detections_per_img,
+        box_nms_thresh=float(box_nms_thresh),
     )
     if roi_align == "grid":
         # Swapped after construction: MaskRCNN's constructor only accepts its own pooler type.

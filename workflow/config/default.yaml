@@ -91,6 +91,15 @@ baseline_settings:
   batch_size: 1
   warmup_epochs: 0.1
   warmup_start_factor: 0.3333333333333333
+  # One rule for weights and biases (paper.yaml: the authors' 2x LR, no decay, for biases): LR
+  # 0.01 was chosen without the factor, and biases at 0.02 are untried at this scale.
+  bias_lr_factor: 1
+  bias_weight_decay: null
+  # The authors' RPN training selection and box NMS: nothing about them is a size the tiny scale
+  # must change, and the kernel heads' detections use NMS 0.3 too.
+  rpn_pre_nms_top_n_train: 1000
+  rpn_post_nms_top_n_train: 300
+  box_nms_thresh: 0.3
   epochs:
     synth_ycbv: {full: 2, output_layers: 4, store_features: 4}
     synth_ho3d: {full: 2, output_layers: 4, store_features: 4}

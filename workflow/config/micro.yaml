@@ -56,5 +56,7 @@ tuning:
 baseline_settings:
   lr: 0.01
   warmup_epochs: 0.1
+  bias_lr_factor: 1        # as default.yaml
+  bias_weight_decay: null
   epochs: 1
   checkpoint_every: 1000

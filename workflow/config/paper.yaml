@@ -90,7 +90,8 @@ tuning:
   lambda: [1.0e-3, 1.0e-5, 1.0e-7]
   n_B: null
 
-# The authors' Mask R-CNN settings (SGD, LR 5e-4, 500 warm-up iterations from 1/3, no decay).
+# The authors' Mask R-CNN settings (SGD, LR 5e-4, 500 warm-up iterations from 1/3, no decay) and,
+# where the paper is silent, their maskrcnn-benchmark values (docs/method.md#baselines).
 baseline_settings:
   lr: 5.0e-4
   momentum: 0.9
@@ -98,6 +99,14 @@ baseline_settings:
   batch_size: 1
   warmup_iterations: 500
   warmup_start_factor: 0.3333333333333333
+  # maskrcnn-benchmark's parameter groups: biases at 2x the LR, without weight decay.
+  bias_lr_factor: 2
+  bias_weight_decay: 0.0
+  # The RPN's training-mode selection per image (torchvision's would be 2000 / 2000) and the box
+  # predictor's test-time NMS (torchvision's 0.5), as in the authors' fine-tuning configs.
+  rpn_pre_nms_top_n_train: 1000
+  rpn_post_nms_top_n_train: 300
+  box_nms_thresh: 0.3
   epochs:
     ycbv: {full: 3, output_layers: 8, store_features: 8}
     ho3d: {full: 1, output_layers: 6, store_features: 6}

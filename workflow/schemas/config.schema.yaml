@@ -100,6 +100,37 @@ $defs:
       grad_clip_norm: {type: [number, "null"], description: Gradient-norm clipping (null = off).}
       checkpoint_every: {$ref: "#/$defs/positive_int", description: Iterations between resumable checkpoints.}
       store_dtype: {type: string, enum: [float32, float16, bfloat16], description: dtype of store_features' maps.}
+      bias_lr_factor:
+        type: number
+        exclusiveMinimum: 0
+        description: >-
+          The biases train at lr times this (default 2, maskrcnn-benchmark's BIAS_LR_FACTOR, as
+          the authors; default.yaml and micro.yaml set 1).
+      bias_weight_decay:
+        type: [number, "null"]
+        minimum: 0
+        description: >-
+          Weight decay of the biases (default 0, maskrcnn-benchmark's WEIGHT_DECAY_BIAS, as the
+          authors; null = weight_decay, what default.yaml and micro.yaml set).
+      rpn_pre_nms_top_n_train:
+        type: [integer, "null"]
+        minimum: 1
+        description: >-
+          RPN proposals kept before NMS per training image, per level with FPN (default 1000, the
+          authors'; null = the network's, torchvision's 2000 for the R-50 presets).
+      rpn_post_nms_top_n_train:
+        type: [integer, "null"]
+        minimum: 1
+        description: >-
+          RPN proposals kept after NMS per training image (default 300, the authors'; null = the
+          network's, torchvision's 2000 for the R-50 presets, 500 for tiny_c4).
+      box_nms_thresh:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        maximum: 1
+        description: >-
+          Per-class NMS IoU of the fine-tuned box predictor at test time (default 0.3, the
+          authors' and the kernel heads'; null = the network's, torchvision's 0.5).
 properties:
   run:
     type: string
