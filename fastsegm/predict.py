@@ -180,12 +180,13 @@ def _shared_records(shared: Any, split: Any, device: torch.device, batch_size: i
                     desc: str) -> list[list[dict[str, Any]]]:
     """COCO results records of each predictor of a SharedTrunkPredictor, batched as
     `fastsegm.baselines.validation.predict_records` batches (so the records are the same)."""
-    from tqdm import tqdm
+    from fastsegm.progress import tqdm
 
     from fastsegm.data.coco_writers import prediction_records
 
     records: list[list[dict[str, Any]]] = [[] for _ in shared.predictors]
-    with tqdm(total=len(split), desc=desc, unit="img", disable=not progress, leave=False) as bar:
+    with tqdm(total=len(split), desc=desc, unit="img", disable=not progress, leave=False,
+              stage=True) as bar:
         for start in range(0, len(split), batch_size):
             samples = [split[i] for i in range(start, min(start + batch_size, len(split)))]
             images = [sample.to_torchvision()[0].to(device) for sample in samples]

@@ -93,11 +93,11 @@ def write_predictions(path: str | os.PathLike, records: list[dict[str, Any]]) ->
 
 def gt_document(dataset, progress: bool = True) -> dict[str, Any]:
     """The COCO instances document of a SplitDataset (every listed image, even without objects)."""
-    from tqdm import tqdm
+    from fastsegm.progress import tqdm
 
     images, annotations = [], []
     for index in tqdm(range(len(dataset)), desc=f"export {dataset.split_file.name}",
-                      unit="image", disable=not progress, leave=False):
+                      unit="image", disable=not progress, leave=False, stage=True):
         sample = dataset[index]
         images.append({"id": sample.image_id, "file_name": sample.file_name,
                        "width": sample.width, "height": sample.height})

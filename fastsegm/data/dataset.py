@@ -110,12 +110,12 @@ class SplitDataset(torch.utils.data.Dataset):
                                     f"does not exist under {self.root}: {listed}{more}")
 
     def _scan_empty(self) -> None:
-        from tqdm import tqdm
+        from fastsegm.progress import tqdm
 
         kept = []
         numbers = range(1, len(self.lines) + 1)
         for number in tqdm(numbers, desc=f"empty masks {self.split_file.name}", unit="frame",
-                           disable=not self.progress, leave=False):
+                           disable=not self.progress, leave=False, stage=True):
             if self.reader.is_empty(self.keys[number - 1]):
                 log.debug("%s line %d %s: empty object mask, dropped", self.split_file, number,
                           self.lines[number - 1])

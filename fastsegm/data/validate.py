@@ -56,9 +56,9 @@ def _majority_size(paths: list[Path], problems: list[Problem]):
 
 def _progress_bar(progress: bool):
     """One bar for the whole dataset (not one per scene): frames read so far."""
-    from tqdm import tqdm
+    from fastsegm.progress import tqdm
 
-    return tqdm(desc="validate", unit="frame", disable=not progress, leave=False)
+    return tqdm(desc="validate", unit="frame", disable=not progress, leave=False, stage=True)
 
 
 def _validate_bop(manifest: Manifest, root: Path, bar) -> list[Problem]:

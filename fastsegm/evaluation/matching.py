@@ -47,7 +47,7 @@ def best_matches(gt: GroundTruth, dets: Detections, convention: str = "continuou
     box convention.
     """
     from pycocotools import mask as mask_utils
-    from tqdm import tqdm
+    from fastsegm.progress import tqdm
 
     if float32 and convention != "authors":
         raise ValueError(f"the authors' float32 IoUs use their box convention 'authors', not {convention!r}")
@@ -62,7 +62,7 @@ def best_matches(gt: GroundTruth, dets: Detections, convention: str = "continuou
     gt_boxes, det_boxes = xywh_to_xyxy(gt.boxes_xywh), xywh_to_xyxy(dets.boxes_xywh)
     det_groups = dict(_groups(dets.image_id, dets.category_id))
     for key, gt_members in tqdm(_groups(gt.image_id, gt.category_id), desc="evaluate: matching",
-                                unit="group", disable=None if progress else True, leave=False):
+                                unit="group", disable=not progress, leave=False, stage=True):
         det_members = det_groups.get(key)
         if det_members is None:
             continue

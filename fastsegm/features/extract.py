@@ -23,7 +23,7 @@ from typing import Any, Sequence
 
 import torch
 from torch import nn
-from tqdm import tqdm
+from fastsegm.progress import tqdm
 
 from fastsegm.features.batch_sampling import SamplingSettings, sample_batch
 from fastsegm.features.cache import (MANIFEST_NAME, CacheManifest, concat_records, json_normal,

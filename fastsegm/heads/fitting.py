@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any, Callable, Mapping
 
 import torch
-from tqdm.auto import tqdm
+from fastsegm.progress import tqdm
 
 from fastsegm.features.training_set import ClassifierData, ModuleData, TrainingSet
 from fastsegm.heads.config import MODULE_NAMES, classifier_seed, resolve_config
@@ -96,7 +96,8 @@ def _fit_bootstrapped_module(name: str, data: ModuleData, normalizer: Any, modul
     classifiers: dict[int, Any] = {}
     regressors: dict[int, Any] = {}
     stats: dict[int, dict[str, Any]] = {}
-    for key in tqdm(sorted(data.classifiers), desc=f"fit {name}", disable=not progress or None, leave=False):
+    for key in tqdm(sorted(data.classifiers), desc=f"fit {name}", unit="class",
+                    disable=not progress, leave=False, stage=True):
         item = data.classifiers[key]
         if item.positives.shape[0] > 0:
             positives = normalizer.transform(item.positives.to(torch.float32))
@@ -121,7 +122,8 @@ def _fit_segmentation(data: ModuleData, normalizer: Any, module_config: Mapping[
                       base_seed: int | None, progress: bool) -> OnlineModule:
     classifiers: dict[int, Any] = {}
     stats: dict[int, dict[str, Any]] = {}
-    for key in tqdm(sorted(data.classifiers), desc="fit segmentation", disable=not progress or None, leave=False):
+    for key in tqdm(sorted(data.classifiers), desc="fit segmentation", unit="class",
+                    disable=not progress, leave=False, stage=True):
         item = data.classifiers[key]
         n_pos, n_neg = int(item.positives.shape[0]), item.num_negatives
         stats[int(key)] = {"positives": n_pos, "negatives": n_neg}

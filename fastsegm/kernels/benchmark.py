@@ -163,14 +163,14 @@ def run_benchmark(grid: dict[str, Iterable[int]], repeats: int = 3, threads: int
                   sigma: float = 2.0, penalty: float = 1e-6, seed: int = 0, progress: bool = True) -> list[dict]:
     """All rows of the grid (n x d x M), one problem per (n, d) shared by its M values and methods."""
     from threadpoolctl import threadpool_limits
-    from tqdm.auto import tqdm
+    from fastsegm.progress import tqdm
 
     torch.set_num_threads(int(threads))
     configs = [(n, d, M) for n in grid["n"] for d in grid["d"] for M in grid["M"]]
     out: list[dict] = []
     problems: dict[tuple[int, int], Problem] = {}
     with threadpool_limits(limits=int(threads)):
-        for n, d, M in tqdm(configs, desc="bench-kernels", disable=not progress):
+        for n, d, M in tqdm(configs, desc="bench-kernels", unit="config", disable=not progress):
             if (n, d) not in problems:
                 problems.clear()
                 problems[(n, d)] = tanh_teacher_problem(n, n_test, d, seed)

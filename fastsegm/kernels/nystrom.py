@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from fastsegm.progress import tqdm
 
 from fastsegm.kernels.options import FalkonOptions
 

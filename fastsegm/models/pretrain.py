@@ -168,7 +168,7 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
     Returns out_path. Raises ValueError for a bad config, a mismatched checkpoint, an empty
     dataset, a non-Sample item or a diverged (non-finite) loss.
     """
-    from tqdm import tqdm
+    from fastsegm.progress import tqdm
 
     from fastsegm import provenance
 

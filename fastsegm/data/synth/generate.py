@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
+from fastsegm.progress import tqdm
 
 from fastsegm.atomic import write_json, write_text
 from fastsegm.data.synth import catalogue as cat
