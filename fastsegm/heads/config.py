@@ -40,6 +40,14 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "seed": 0,
 }
 
+#: The type of every key of a section (checked where the config is read: `sigma: "5"` or
+#: `centred: "no"` are errors naming the key; fastsegm.config_files.check_value).
+VALUE_TYPES: dict[str, Any] = {
+    "classifier": str, "sigma": float, "lambda": float, "M": int, "maxiter": int,
+    "center_selection": str, "classifier_options": Mapping, "reg_lambda": float,
+    "easy_threshold": float, "hard_threshold": float, "target_norm": float, "centred": bool,
+}
+
 _POSITIVE_KEYS = ("sigma", "M", "maxiter", "target_norm")
 _NON_NEGATIVE_KEYS = ("lambda", "reg_lambda")
 
@@ -53,8 +61,10 @@ def _merge_section(where: str, defaults: Mapping[str, Any], given: Any) -> dict[
     if unknown:
         raise ValueError(f"heads config: unknown key(s) {unknown} in {where!r}; "
                          f"expected some of {sorted(defaults)}")
+    from fastsegm.config_files import check_values
+
     merged = copy.deepcopy(dict(defaults))
-    merged.update(copy.deepcopy(dict(given)))
+    merged.update(check_values(copy.deepcopy(dict(given)), VALUE_TYPES, f"heads config: {where}"))
     for key in _POSITIVE_KEYS:
         if key in merged and not (isinstance(merged[key], (int, float)) and merged[key] > 0):
             raise ValueError(f"heads config: {where}.{key} must be a positive number, got {merged[key]!r}")
@@ -85,7 +95,7 @@ def resolve_config(config: Mapping[str, Any] | None = None) -> dict[str, Any]:
     for name in (*MODULE_NAMES, "normalization"):
         resolved[name] = _merge_section(name, DEFAULT_CONFIG[name], config.get(name))
     seed = config.get("seed", DEFAULT_CONFIG["seed"])
-    if seed is not None and not isinstance(seed, int):
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
         raise ValueError(f"heads config: seed must be an integer or null, got {seed!r}")
     resolved["seed"] = seed
     return resolved

@@ -24,17 +24,20 @@ from __future__ import annotations
 
 import copy
 import os
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Optional
 
-from fastsegm.config_files import read_yaml_mapping
+from fastsegm.config_files import check_values, read_yaml_mapping
 
 TOP_LEVEL_KEYS = ("protocols", "defaults", "datasets")
 SECTION_KEYS = ("BS", "n_B", "benchmark_n_B", "extraction", "heads")
-#: `extract_features` keyword settings a config may set (its defaults are the method's,
-#: docs/method.md#hyper-parameters).
-EXTRACTION_KEYS = ("r", "float16", "shard_size", "batch_size", "rpn_pos_iou", "rpn_neg_iou",
-                   "rpn_reg_iou", "det_pos_iou", "det_neg_iou", "pre_nms_top_n", "post_nms_top_n",
-                   "nms_thresh")
+#: `extract_features` keyword settings a config may set, with their types (its defaults are the
+#: method's, docs/method.md#hyper-parameters).
+EXTRACTION_TYPES: dict[str, Any] = {
+    "r": float, "float16": bool, "shard_size": int, "batch_size": int, "rpn_pos_iou": float,
+    "rpn_neg_iou": float, "rpn_reg_iou": Optional[float], "det_pos_iou": float, "det_neg_iou": float,
+    "pre_nms_top_n": Optional[int], "post_nms_top_n": Optional[int], "nms_thresh": Optional[float],
+}
+EXTRACTION_KEYS = tuple(EXTRACTION_TYPES)
 #: The paper's BS and n_B where the config says nothing (docs/method.md#hyper-parameters).
 BUILTIN_SECTION: dict[str, Any] = {"BS": 2000, "n_B": [10], "benchmark_n_B": None, "extraction": {},
                                    "heads": {}}
@@ -134,7 +137,8 @@ def resolve_protocol_config(method_config: Mapping[str, Any] | None, dataset: st
         benchmark = max(n_B)
     if benchmark not in n_B:
         raise ValueError(f"{where}: benchmark_n_B {benchmark!r} is not one of n_B {n_B}")
-    extraction = _check_keys(section["extraction"], EXTRACTION_KEYS, f"{where}: extraction")
+    extraction = check_values(_check_keys(section["extraction"], EXTRACTION_KEYS, f"{where}: extraction"),
+                              EXTRACTION_TYPES, f"{where}: extraction")
     try:
         heads = resolve_config(section["heads"])
     except ValueError as exc:
