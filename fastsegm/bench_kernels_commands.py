@@ -45,10 +45,10 @@ def register(subparsers) -> None:
 def run_bench_kernels(args: argparse.Namespace) -> int:
     """Run the grid, write the CSV atomically, print the ratio summary."""
     import csv
-    import os
 
     from fastsegm.atomic import atomic_open
     from fastsegm.kernels.benchmark import COLUMNS, FULL_GRID, QUICK_GRID, format_rows, run_benchmark, summary_lines
+    from fastsegm.progress import wanted
 
     base = QUICK_GRID if args.quick else FULL_GRID
     grid = {key: getattr(args, key) or base[key] for key in ("n", "d", "M")}
@@ -58,7 +58,7 @@ def run_bench_kernels(args: argparse.Namespace) -> int:
     if max(grid["M"]) > min(grid["n"]):
         raise ValueError(f"every M ({grid['M']}) must be <= every n ({grid['n']}): scikit-learn's Nystroem needs it")
     rows = run_benchmark(grid, repeats=repeats, threads=args.threads, n_test=args.n_test, sigma=args.sigma,
-                         penalty=args.penalty, seed=args.seed, progress=not os.environ.get("TQDM_DISABLE"))
+                         penalty=args.penalty, seed=args.seed, progress=wanted(args))
     with atomic_open(args.out, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=COLUMNS)
         writer.writeheader()

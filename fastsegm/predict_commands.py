@@ -6,8 +6,10 @@ import argparse
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from fastsegm.cli_options import add_split, data_options, torch_options
+
     parser = subparsers.add_parser(
-        "predict", help="predict a split with a trained model -> COCO results JSON",
+        "predict", parents=[data_options(), torch_options()], help="predict a split with a trained model -> COCO results JSON",
         description="Run a 'finetuned' (Mask R-CNN baseline) or 'kernel_heads' (Ours, Serial, O-OS) "
                     "model file on every image of a split list and write COCO results JSON (boxes "
                     "[x, y, w, h], scores, RLE masks; image_id = 1-based split line) for "
@@ -19,17 +21,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     which.add_argument("--models", metavar="MODELS_JSON", nargs="+",
                        help="training folders' models.json (fastsegm train / finetune), one process for all; "
                             "writes --out-dir (one folder per models.json, in the same order)")
-    parser.add_argument("--dataset", required=True, help="manifest name (e.g. synth_ycbv) or path")
-    parser.add_argument("--root", required=True, help="dataset folder")
-    parser.add_argument("--split", required=True, help="split list file (e.g. test.txt)")
+    add_split(parser, "split list file (e.g. test.txt)")
     parser.add_argument("--out", help="with --model: the predictions JSON to write (atomically)")
     parser.add_argument("--out-dir", nargs="+",
                         help="with --models: the folder(s) of the predictions, {name}.json per model")
     parser.add_argument("--pretrained", help="kernel heads only: the pre-trained model file they sit on, "
                                              "when their metadata does not name it")
     parser.add_argument("--batch-size", type=int, default=1, help="images per forward pass (default 1)")
-    parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
-    parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
     parser.set_defaults(func=run_predict)
 
 
@@ -38,6 +36,7 @@ def run_predict(args: argparse.Namespace) -> int:
 
     from fastsegm.determinism import configure_torch
     from fastsegm.predict import predict_indexes, predict_split
+    from fastsegm.progress import wanted
 
     configure_torch(args.threads)
     if args.batch_size < 1:
@@ -49,14 +48,14 @@ def run_predict(args: argparse.Namespace) -> int:
             raise ValueError(f"--models names {len(args.models)} index file(s) but --out-dir {len(args.out_dir)} "
                              f"folder(s): give one folder per models.json")
         summary = predict_indexes(list(zip(args.models, args.out_dir)), args.dataset, args.root, args.split,
-                                  device=args.device, progress=not getattr(args, "quiet", False),
+                                  device=args.device, progress=wanted(args),
                                   pretrained=args.pretrained, batch_size=args.batch_size)
         print(json.dumps({f"{folder}/{name}.json": value for (folder, name), value in summary.items()}))
         return 0
     if args.out is None or args.out_dir is not None:
         raise ValueError("--model writes one file: give --out (not --out-dir)")
     summary = predict_split(args.model, args.dataset, args.root, args.split, args.out,
-                            device=args.device, progress=not getattr(args, "quiet", False),
+                            device=args.device, progress=wanted(args),
                             pretrained=args.pretrained, batch_size=args.batch_size)
     print(json.dumps(summary))
     return 0

@@ -19,13 +19,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     settings.add_argument("--out", required=True, help="YAML file to write")
     settings.set_defaults(func=run_write_settings)
 
+    from fastsegm.cli_options import torch_options
+
     prov = subparsers.add_parser(
-        "provenance", help="record a run's provenance: config, git revision, versions, device",
+        "provenance", parents=[torch_options(threads=False)], help="record a run's provenance: config, git revision, versions, device",
         description="Write OUT (JSON): the resolved config given, the seed, the git revision, the "
                     "library versions, the device and the host.")
     prov.add_argument("--config-json", required=True, help="the run's resolved config, a JSON object")
     prov.add_argument("--seed", type=int, default=None, help="the run's base seed")
-    prov.add_argument("--device", help="torch device the run uses (default: cuda if available, else cpu)")
     prov.add_argument("--out", required=True, help="JSON file to write")
     prov.set_defaults(func=run_provenance)
 

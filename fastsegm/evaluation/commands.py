@@ -94,12 +94,14 @@ def _summary(metrics: dict[str, Any]) -> dict[str, float]:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    from fastsegm.progress import wanted
+
     if _check_mode(args):
         from fastsegm.evaluation.folder import evaluate_folder
 
         scored = evaluate_folder(args.gt, args.models, args.pred_dir, args.out_dir,
                                  box_convention=args.box_convention, coco=not args.no_coco,
-                                 progress=not getattr(args, "quiet", False), **_scoring(args))
+                                 progress=wanted(args), **_scoring(args))
         print(json.dumps({name: _summary(metrics) for name, metrics in scored.items()}))
         return 0
 
@@ -120,7 +122,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         meta[key.strip()] = parse_meta_value(key.strip(), value.strip())
     metrics = evaluate(args.gt, args.pred, box_convention=args.box_convention,
                        meta=check_meta(meta), coco=not args.no_coco,
-                       progress=not getattr(args, "quiet", False), **_scoring(args))
+                       progress=wanted(args), **_scoring(args))
     write_json(args.out, metrics)
     print(json.dumps(_summary(metrics)))
     return 0

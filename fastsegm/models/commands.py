@@ -6,17 +6,17 @@ import argparse
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from fastsegm.cli_options import add_train_split, add_val_split, data_options, torch_options
+
     parser = subparsers.add_parser(
-        "pretrain", help="pre-train a Mask R-CNN preset on a FEATURE-TASK",
+        "pretrain", parents=[data_options(), torch_options()],
+        help="pre-train a Mask R-CNN preset on a FEATURE-TASK",
         description="Pre-train a preset (tiny_c4, r50_c4, r50_fpn, or a registered one) with "
                     "torchvision's Mask R-CNN losses on a dataset split; writes a 'pretrained' model "
                     "file, with a resumable checkpoint OUT.ckpt while it runs.")
     parser.add_argument("--preset", default="tiny_c4", help="preset name (default tiny_c4)")
-    parser.add_argument("--dataset", required=True, help="manifest name (e.g. synth_feature) or path")
-    parser.add_argument("--root", required=True, help="dataset folder")
-    parser.add_argument("--split", required=True,
-                        help="split list file (COCO-format datasets: one image file name a line)")
-    parser.add_argument("--val-split", help="optional validation split list: its mean losses are recorded")
+    add_train_split(parser, "training split list (COCO-format datasets: one image file name a line)")
+    add_val_split(parser, "optional validation split list: its mean losses are recorded")
     parser.add_argument("--out", required=True, help="output model file")
     parser.add_argument("--config", help="YAML file of PretrainConfig fields (and an optional "
                                          "'preset_options' mapping); the flags below override it")
@@ -27,8 +27,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=int, help="seed (initialisation, order, flips, samplers)")
     parser.add_argument("--weights", help="initial weights: a model file or a torchvision state dict "
                                           "(r50_fpn: the COCO weights file when offline)")
-    parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
-    parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
     parser.add_argument("--no-resume", action="store_true", help="ignore an existing OUT.ckpt")
     parser.set_defaults(func=run_pretrain)
 
@@ -73,6 +71,7 @@ def run_pretrain(args: argparse.Namespace) -> int:
     from fastsegm.determinism import configure_torch
     from fastsegm.models.model_file import load_model_file
     from fastsegm.models.pretrain import PretrainConfig, losses_summary, pretrain
+    from fastsegm.progress import wanted
 
     configure_torch(args.threads, args.seed)
     values, preset_options = read_config_file(args.config) if args.config else ({}, {})
@@ -84,8 +83,8 @@ def run_pretrain(args: argparse.Namespace) -> int:
     config = PretrainConfig.from_mapping(values, args.config or "pretrain flags")
     manifest = load_manifest(args.dataset)
     num_classes = max(manifest.classes) + 1
-    progress = not getattr(args, "quiet", False)
-    dataset = open_split(manifest, args.root, args.split, train=True, progress=progress)
+    progress = wanted(args)
+    dataset = open_split(manifest, args.root, args.train_split, train=True, progress=progress)
     val = open_split(manifest, args.root, args.val_split, train=False, progress=progress) \
         if args.val_split else None
     out = pretrain(args.preset, dataset, num_classes, args.out, config, resume=not args.no_resume,

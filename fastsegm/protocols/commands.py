@@ -5,16 +5,6 @@ from __future__ import annotations
 import argparse
 
 
-def _int_list(text: str) -> list[int]:
-    try:
-        values = [int(part) for part in text.split(",") if part.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
-    if not values or min(values) < 1:
-        raise argparse.ArgumentTypeError(f"expected positive integers, got {text!r}")
-    return values
-
-
 def _float_list(text: str) -> list[float]:
     try:
         values = [float(part) for part in text.split(",") if part.strip()]
@@ -29,29 +19,27 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--protocol", required=True,
                         help="registered protocol: ours, ours_serial, oos (or a team's own)")
     parser.add_argument("--model", required=True, help="pre-trained model file (fastsegm pretrain)")
-    parser.add_argument("--dataset", required=True, help="target dataset manifest name (e.g. synth_ycbv)")
-    parser.add_argument("--root", required=True, help="dataset folder")
     parser.add_argument("--config", action="append", default=[], metavar="YAML",
                         help="method config (the workflow writes results/RUN/DATASET/METHOD/settings.yaml); repeat to merge, later "
                              "files win (e.g. the best.yaml of `fastsegm tune`); none: the built-in defaults "
                              "of docs/method.md#hyper-parameters")
     parser.add_argument("--seed", type=int, required=True, help="the trial's seed")
-    parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
-    parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from fastsegm.cli_options import add_n_b, add_train_split, add_val_split, data_options, torch_options
+
     train = subparsers.add_parser(
-        "train", help="train the on-line modules of a protocol over an n_B sweep",
+        "train", parents=[data_options(), torch_options()],
+        help="train the on-line modules of a protocol over an n_B sweep",
         description="One trial of a protocol (docs/method.md#protocols): the feature pass at the "
                     "largest n_B (re-sampled for the others), the on-line modules per n_B -> OUT/model_nB{n}.pt "
                     "(kind kernel_heads), OUT/timing.csv and, last, OUT/models.json (the index `fastsegm "
                     "predict --models` reads); caches under OUT/cache (reused when complete).")
     _add_common(train)
-    train.add_argument("--split", required=True, help="training split file (train.txt)")
+    add_train_split(train, "training split file (train.txt)")
     train.add_argument("--trial", type=int, required=True, help="0-based trial index")
-    train.add_argument("--n-b", type=_int_list, metavar="N,N,...",
-                       help="the n_B sweep, e.g. 2,5,10 (default: the config's n_B)")
+    add_n_b(train, "the n_B sweep, e.g. 2,5,10 (default: the config's n_B)", sweep=True)
     train.add_argument("--out", required=True, help="output folder")
     train.add_argument("--no-stage2-shuffle", action="store_true",
                        help="negatives in stream order (the shuffling ablation; RunMeta.variant no_shuffle "
@@ -61,9 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="RunMeta.method: the method's name in the workflow's methods table "
                             "(default: the protocol's name)")
     train.add_argument("--head", metavar="NAME",
-                       help="registered classifier head of every module, e.g. falkon or ridge (`fastsegm "
-                            "heads` lists them; default: the config's, falkon unless it says otherwise); "
-                            "RunMeta.head records it")
+                       help="registered classifier head of every module, e.g. falkon or ridge "
+                            "(docs/heads.md#built-in-heads; default: the config's, falkon unless it says "
+                            "otherwise); RunMeta.head records it")
     train.add_argument("--variant", metavar="LABEL",
                        help="RunMeta.variant label (default: none, or no_shuffle with --no-stage2-shuffle)")
     train.add_argument("--cache", help="root of the feature caches (default OUT/cache); a pass's cache is "
@@ -72,14 +60,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.set_defaults(func=run_train)
 
     tune = subparsers.add_parser(
-        "tune", help="cross-validate sigma and lambda per module on the validation split",
+        "tune", parents=[data_options(), torch_options()],
+        help="cross-validate sigma and lambda per module on the validation split",
         description="Fit on the training features, score VOC07 mAP on the validation split, one module "
                     "at a time over a sigma x lambda grid; writes OUT/tune.csv and OUT/best.yaml (a method "
                     "config fragment for `fastsegm train --config`).")
     _add_common(tune)
-    tune.add_argument("--train-split", required=True, help="training split file")
-    tune.add_argument("--val-split", required=True, help="validation split file")
-    tune.add_argument("--n-b", type=int, help="n_B to tune at (default: the config's benchmark_n_B)")
+    add_train_split(tune, "training split file", old=())
+    add_val_split(tune, "validation split file: the grid is scored on it", required=True)
+    add_n_b(tune, "the one n_B to tune at (default: the config's benchmark_n_B)", sweep=False)
     tune.add_argument("--sigma", type=_float_list, required=True, metavar="S,S,...", help="sigma grid")
     tune.add_argument("--lambda", dest="lambdas", type=_float_list, required=True, metavar="L,L,...",
                       help="lambda grid")
@@ -92,19 +81,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _setup(args: argparse.Namespace) -> bool:
-    import os
-
     from fastsegm.determinism import configure_torch
+    from fastsegm.progress import wanted
 
     configure_torch(args.threads, args.seed)
-    return not getattr(args, "quiet", False) and os.environ.get("TQDM_DISABLE") != "1"
+    return wanted(args)
 
 
 def run_train(args: argparse.Namespace) -> int:
     from fastsegm.protocols.train import train_protocol
 
     progress = _setup(args)
-    paths = train_protocol(args.protocol, args.model, args.dataset, args.root, args.split, args.config or None,
+    paths = train_protocol(args.protocol, args.model, args.dataset, args.root, args.train_split, args.config or None,
                            args.trial, args.seed, args.n_b, args.out, shuffle=not args.no_stage2_shuffle,
                            run=args.run, device=args.device, progress=progress, cache_dir=args.cache,
                            method=args.method, head=args.head, variant=args.variant)

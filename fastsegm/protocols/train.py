@@ -119,7 +119,7 @@ def check_head(head: str) -> None:
     from fastsegm.heads.registry import classifier_names
 
     if head not in classifier_names():
-        raise ValueError(f"unknown head {head!r}; registered: {classifier_names()} (`fastsegm heads` lists them)")
+        raise ValueError(f"unknown head {head!r}; registered: {classifier_names()} (docs/heads.md#built-in-heads)")
 
 
 def apply_head(settings: dict[str, Any], head: str | None) -> dict[str, Any]:

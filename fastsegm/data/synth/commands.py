@@ -31,12 +31,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import os
-
     from fastsegm.data.synth.generate import write_synthetic
+    from fastsegm.progress import wanted
 
-    progress = not args.quiet and os.environ.get("TQDM_DISABLE") != "1"
-    roots = write_synthetic(args.out, scale=args.scale, seed=args.seed, only=args.only, progress=progress)
+    roots = write_synthetic(args.out, scale=args.scale, seed=args.seed, only=args.only, progress=wanted(args))
     for name, root in roots.items():
         print(f"{name}: {root}")
     return 0
