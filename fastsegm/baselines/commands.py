@@ -17,8 +17,11 @@ def parse_budgets(text: str) -> list[float]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from fastsegm.cli_options import add_train_split, add_val_split, data_options, torch_options
+
     parser = subparsers.add_parser(
-        "finetune", help="fine-tune a Mask R-CNN baseline (full / output_layers / store_features)",
+        "finetune", parents=[data_options(), torch_options()],
+        help="fine-tune a Mask R-CNN baseline (full / output_layers / store_features)",
         description="Fine-tune a pre-trained preset on a TARGET-TASK split as one of the paper's "
                     "Mask R-CNN baselines (docs/method.md#baselines). Writes OUT/model.pt (the "
                     "epoch with the best validation mAP50 segm, or the last budget's model), OUT/budget_{b}s.pt per time "
@@ -27,10 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "--models` reads); OUT/checkpoint.pt while it runs (resumed when present).")
     parser.add_argument("--baseline", required=True, choices=("full", "output_layers", "store_features"))
     parser.add_argument("--model", required=True, help="pre-trained model file (fastsegm pretrain)")
-    parser.add_argument("--dataset", required=True, help="TARGET-TASK manifest name or path")
-    parser.add_argument("--root", required=True, help="dataset folder")
-    parser.add_argument("--train", required=True, help="training split list (its order is the stream order)")
-    parser.add_argument("--val", help="validation split list: selects the epoch (not used with --time-budget)")
+    add_train_split(parser, "training split list (its order is the stream order)", old=("--train",))
+    add_val_split(parser, "validation split list: selects the epoch (not used with --time-budget)",
+                  old=("--val",))
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--config", help="YAML of finetune settings (the workflow writes results/RUN/DATASET/METHOD/settings.yaml); "
                                          "the flags below override it")
@@ -51,8 +53,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="RunMeta.method: the method's name in the workflow's methods table "
                              "(default: the baseline's name)")
     parser.add_argument("--store-dir", help="store_features: keep the maps in this folder, not in memory")
-    parser.add_argument("--device", help="torch device (default: cuda if available, else cpu)")
-    parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
     parser.add_argument("--no-resume", action="store_true", help="ignore an existing OUT/checkpoint.pt")
     parser.set_defaults(func=run_finetune)
 
@@ -66,6 +66,7 @@ def run_finetune(args: argparse.Namespace) -> int:
     from fastsegm.baselines.validation import SplitValidator
     from fastsegm.data import load_manifest, open_split
     from fastsegm.determinism import configure_torch
+    from fastsegm.progress import wanted
     from fastsegm.provenance import RunMeta
 
     if args.trial < 0:
@@ -75,13 +76,13 @@ def run_finetune(args: argparse.Namespace) -> int:
     values = read_config_file(args.config) if args.config else {}
     config, _extras = resolve_config(values, manifest.name, args.baseline, args.config or "finetune flags",
                                      epochs=args.epochs, lr=args.lr)
-    progress = not getattr(args, "quiet", False)
-    train = open_split(manifest, args.root, args.train, train=True, progress=progress)
+    progress = wanted(args)
+    train = open_split(manifest, args.root, args.train_split, train=True, progress=progress)
     validator = None
-    if args.val and not args.time_budget:
-        validator = SplitValidator(open_split(manifest, args.root, args.val, train=False, progress=progress))
-    elif args.val:
-        logging.getLogger(__name__).info("--val ignored: a time-budget run does not select epochs")
+    if args.val_split and not args.time_budget:
+        validator = SplitValidator(open_split(manifest, args.root, args.val_split, train=False, progress=progress))
+    elif args.val_split:
+        logging.getLogger(__name__).info("--val-split ignored: a time-budget run does not select epochs")
     seed = args.seed if args.seed is not None else args.trial
     meta = RunMeta(run=args.run, dataset=manifest.name, variant=args.variant, trial=args.trial)
     result = finetune(args.baseline, args.model, train, args.out, max(manifest.classes) + 1,
