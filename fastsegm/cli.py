@@ -2,7 +2,13 @@
 
 Each subpackage that offers steps has a `commands.py` with `register(subparsers)`; it adds its
 subparsers and sets `func` on them. Command modules import only argparse at module level (the
-heavy imports happen inside the handlers), so `fastsegm --help` stays fast.
+heavy imports happen inside the handlers), so `fastsegm --help` stays fast. The options several
+steps share are defined once, in `fastsegm.cli_options`.
+
+Exit codes: 0 done; 1 a check that found problems (`fastsegm validate`); 2 bad input or usage
+(an argparse error, or a ValueError / missing file raised by fastsegm's own checks: one line
+naming the file and the problem); 3 an internal error (any other exception: a bug, shown with
+its traceback); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -10,55 +16,157 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
+import traceback
+from pathlib import Path
+from types import TracebackType
 
 #: Modules that register subcommands, in the order of the data flow.
 COMMAND_MODULES: tuple[str, ...] = (
-    "fastsegm.data.commands",
     "fastsegm.data.synth.commands",
+    "fastsegm.data.commands",
     "fastsegm.models.commands",
     "fastsegm.features.commands",
-    "fastsegm.bench_kernels_commands",
     "fastsegm.protocols.commands",
     "fastsegm.baselines.commands",
     "fastsegm.predict_commands",
     "fastsegm.evaluation.commands",
     "fastsegm.reporting.commands",
     "fastsegm.workflow_commands",
+    "fastsegm.bench_kernels_commands",
 )
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+DESCRIPTION = """\
+fastsegm trains instance segmentation fast, as in "Learn Fast, Segment Well" (Ceola et al.,
+T-RO 2022): a frozen, pre-trained Mask R-CNN extracts features and kernel classifiers (FALKON,
+with a hard-negative Minibootstrap) replace the last layers of its RPN, box and mask heads. It
+also trains the Mask R-CNN baselines the paper compares against, scores every model (VOC07
+mAP50/70 of boxes and masks) and writes the paper's tables, figures and claims."""
+
+EPILOG = """\
+the steps, in the order of the data flow:
+  data       synth (synthetic datasets) | validate, splits, export-gt (your dataset)
+  network    pretrain | import-weights (a FEATURE-TASK model), random-init (the control)
+  training   extract (optional: a feature cache), tune, train (kernel heads), finetune (baselines)
+  scoring    predict, evaluate, tabulate, report
+  other      plan, write-settings, provenance (workflow steps), bench-kernels
+
+The Snakemake workflow runs them all: `snakemake --cores 2` builds the tiny report from nothing
+(docs/workflow.md#jobs). `fastsegm STEP --help` documents a step's flags; the global options
+-q / -v go before or after STEP.
+
+documentation: docs/README.md (the method and its settings: docs/method.md; data formats and
+split rules: docs/data_formats.md; metrics: docs/evaluation.md; the workflow: docs/workflow.md)
+
+exit codes: 0 done, 1 a check found problems, 2 bad input or usage, 3 internal error (a bug:
+please report it with its traceback)."""
 
 
 class UserError(Exception):
     """An error caused by the user's input (a bad file, a wrong argument): printed without traceback."""
 
 
+#: OS errors about a path the user gave (or the files it points to): bad input wherever raised.
+_PATH_ERRORS = (FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError, FileExistsError)
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def _raised_by_fastsegm(tb: TracebackType | None) -> bool:
+    """True when the innermost frame of `tb` is fastsegm's own code: a ValueError raised there is one
+    of its checks of the user's input; one raised inside a library (numpy, torch, ...) is a bug."""
+    last = None
+    while tb is not None:
+        last, tb = tb, tb.tb_next
+    if last is None:
+        return False
+    try:
+        Path(last.tb_frame.f_code.co_filename).resolve().relative_to(_PACKAGE_DIR)
+    except ValueError:
+        return False
+    return True
+
+
+def is_user_error(exc: BaseException) -> bool:
+    """Whether `exc` reports bad input (exit 2, one line) rather than a bug (exit 3, traceback)."""
+    if isinstance(exc, (UserError, *_PATH_ERRORS)):
+        return True
+    return isinstance(exc, ValueError) and _raised_by_fastsegm(exc.__traceback__)
+
+
+def _add_global_options(parser: argparse.ArgumentParser, top: bool) -> None:
+    """-v / -q. On the steps their default is SUPPRESS, so a flag given before the step survives."""
+    group = parser.add_argument_group("global options")
+    default = False if top else argparse.SUPPRESS
+    group.add_argument("-v", "--verbose", action="store_true", default=default,
+                       help="log debug messages; show the traceback of every error")
+    group.add_argument("-q", "--quiet", action="store_true", default=default,
+                       help="log warnings only: no progress bars, no stage lines")
+    if top:
+        from fastsegm import __version__
+
+        group.add_argument("--version", action="version", version=f"fastsegm {__version__}")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fastsegm", description=__doc__.splitlines()[0])
-    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
-    parser.add_argument("-q", "--quiet", action="store_true", help="log warnings only, no progress bars")
-    subparsers = parser.add_subparsers(dest="command", metavar="STEP", required=True)
+    parser = argparse.ArgumentParser(prog="fastsegm", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_global_options(parser, top=True)
+    subparsers = parser.add_subparsers(dest="command", metavar="STEP", required=True, title="steps")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
+    for step in dict.fromkeys(subparsers.choices.values()):
+        _add_global_options(step, top=False)
     return parser
+
+
+def _configure_logging(args: argparse.Namespace) -> None:
+    level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
-    if args.quiet:
-        import os
+    args.verbose, args.quiet = bool(getattr(args, "verbose", False)), bool(getattr(args, "quiet", False))
+    _configure_logging(args)
+    from fastsegm.cli_options import deprecation_warnings
 
-        os.environ.setdefault("TQDM_DISABLE", "1")
+    for message in deprecation_warnings(args):
+        logging.getLogger("fastsegm.cli").warning("fastsegm %s: %s", args.command, message)
+    previous = os.environ.get("TQDM_DISABLE")
+    if args.quiet:  # also silences the bars of libraries and of worker processes, for this step only
+        os.environ["TQDM_DISABLE"] = "1"
+    try:
+        return _run(args)
+    finally:
+        if previous is None:
+            os.environ.pop("TQDM_DISABLE", None)
+        else:
+            os.environ["TQDM_DISABLE"] = previous
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The step's handler, its outcome as an exit code (module doc)."""
     try:
         result = args.func(args)
-    except (UserError, FileNotFoundError, ValueError) as exc:
-        # Data and argument errors already name the file and the problem: no traceback needed.
-        if args.verbose:
-            raise
-        print(f"fastsegm {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print(f"fastsegm {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # noqa: BLE001 - sorted into bad input and bugs below
+        if is_user_error(exc):
+            # Data and argument errors already name the file and the problem: no traceback needed.
+            if args.verbose:
+                traceback.print_exc()
+            print(f"fastsegm {args.command}: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        traceback.print_exc()
+        print(f"fastsegm {args.command}: internal error ({type(exc).__name__}): a bug in fastsegm, "
+              f"not a problem with your input; please report it with the traceback above",
+              file=sys.stderr)
+        return EXIT_INTERNAL_ERROR
     return int(result or 0)
 
 
