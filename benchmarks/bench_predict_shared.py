@@ -75,7 +75,7 @@ def prepare(work: Path, args: argparse.Namespace, fs: list[str]) -> tuple[Path, 
                                           "warmup_iterations": 10, "checkpoint_every": 10_000,
                                           "preset_options": PRESET_OPTIONS}))
         run([*fs, "-q", "pretrain", "--dataset", "synth_feature", "--root", str(data / "synth_feature"),
-             "--split", str(splits / "synth_feature" / "train.txt"), "--config", str(config),
+             "--train-split", str(splits / "synth_feature" / "train.txt"), "--config", str(config),
              "--out", str(pretrained), "--seed", "0", "--threads", str(args.threads)])
     trained = work / f"train_{args.protocol}"
     if not (trained / "models.json").is_file():
@@ -83,7 +83,8 @@ def prepare(work: Path, args: argparse.Namespace, fs: list[str]) -> tuple[Path, 
         method.write_text(yaml.safe_dump({"defaults": {"BS": args.bs, "heads": {
             name: {"M": args.centres} for name in ("rpn", "detection", "segmentation")}}}))
         run([*fs, "-q", "train", "--protocol", args.protocol, "--model", str(pretrained), "--dataset", DATASET,
-             "--root", str(data / DATASET), "--split", str(splits / DATASET / "train.txt"), "--config", str(method),
+             "--root", str(data / DATASET), "--train-split", str(splits / DATASET / "train.txt"),
+             "--config", str(method),
              "--seed", "0", "--trial", "0", "--n-b", args.n_b, "--out", str(trained), "--run", "bench",
              "--threads", str(args.threads)])
     return trained, splits / DATASET / "test.txt"

@@ -145,7 +145,7 @@ class Plan:
     def split_options(self, name: str) -> list[str]:
         settings = {} if self.synthetic else self.dataset_settings(name)
         options = []
-        for key, flag in (("keyframes", "--keyframes"), ("val_list", "--val-list")):
+        for key, flag in (("keyframes", "--keyframes"), ("val_list", "--val-split")):
             if settings.get(key):
                 options += [flag, settings[key]]
         return options

@@ -10,7 +10,7 @@ def finetune_options(run):
         return "--epochs 1 --no-shuffle --variant no_shuffle"
     if run.variant == "budgets":
         return f"--time-budget {format_float_list(SETTINGS['budgets_s'])}"
-    return f"--val {split_file(run.dataset, 'val')} --one-epoch-snapshot"
+    return f"--val-split {split_file(run.dataset, 'val')} --one-epoch-snapshot"
 
 
 for _group in PLAN.training_groups():
@@ -50,7 +50,8 @@ for _group in PLAN.training_groups():
             runtime=minutes(30, 24 * 60),
             gpu=GPU,
         shell:
+            # -q: the bars of fastsegm/baselines are still plain tqdm, which would draw into the log.
             "fastsegm -q finetune --baseline {params.baseline} --method {params.method} --model {input.model}"
-            " --dataset {params.dataset} --root {params.root} --train {input.train} --config {input.settings}"
+            " --dataset {params.dataset} --root {params.root} --train-split {input.train} --config {input.settings}"
             " {params.options} --trial {wildcards.trial} --seed {params.seed} --run " + RUN +
             " --out {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"

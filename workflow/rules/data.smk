@@ -18,7 +18,7 @@ rule write_synthetic_data:
         mem_mb=2000,
         runtime=10,
     shell:
-        "fastsegm -q synth --scale {params.scale} --seed {params.seed} --out {params.out} > {log} 2>&1"
+        "fastsegm synth --scale {params.scale} --seed {params.seed} --out {params.out} > {log} 2>&1"
 
 
 rule materialise_splits:
@@ -41,7 +41,7 @@ rule materialise_splits:
         mem_mb=1000,
         runtime=minutes(5, 30),
     shell:
-        "fastsegm -q splits --dataset {wildcards.dataset} --root {params.root} {params.options}"
+        "fastsegm splits --dataset {wildcards.dataset} --root {params.root} {params.options}"
         " --out {params.out} > {log} 2>&1"
 
 
@@ -61,5 +61,5 @@ rule export_test_gt:
         mem_mb=2000,
         runtime=minutes(5, 60),
     shell:
-        "fastsegm -q export-gt --dataset {wildcards.dataset} --root {params.root} --split {input.split}"
+        "fastsegm export-gt --dataset {wildcards.dataset} --root {params.root} --split {input.split}"
         " --out {output} > {log} 2>&1"

@@ -32,6 +32,7 @@ for _group in PLAN.prediction_groups():
             runtime=minutes(10, 240),
             gpu=GPU,
         shell:
+            # -q: a baseline's predictions go through fastsegm/baselines' plain tqdm bar (see finetune).
             "fastsegm -q predict --models {input.indexes} --dataset {params.dataset} --root {params.root}"
             " --split {input.test} --out-dir {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"
 
@@ -62,7 +63,7 @@ for _group in PLAN.training_groups():
             mem_mb=minutes(2000, 16000),
             runtime=minutes(10, 120),
         shell:
-            "fastsegm -q evaluate --gt {input.gt} --models {input.index} --pred-dir {params.pred}"
+            "fastsegm evaluate --gt {input.gt} --models {input.index} --pred-dir {params.pred}"
             " --out-dir {params.out} > {log} 2>&1"
 
 
@@ -83,6 +84,6 @@ rule tabulate_results:
         mem_mb=2000,
         runtime=10,
     shell:
-        "fastsegm -q tabulate --metrics {input.metrics} --timings {input.timings}"
+        "fastsegm tabulate --metrics {input.metrics} --timings {input.timings}"
         " --results-csv {output.results} --timings-csv {output.timings} --per-class-csv {output.per_class}"
         " > {log} 2>&1"

@@ -20,7 +20,7 @@ if PLAN.feature_weights:
             mem_mb=8000,
             runtime=30,
         shell:
-            "fastsegm -q import-weights --preset {params.preset} --weights {input.weights}"
+            "fastsegm import-weights --preset {params.preset} --weights {input.weights}"
             " --out {output} > {log} 2>&1"
 
 else:
@@ -37,7 +37,7 @@ else:
             mem_mb=500,
             runtime=2,
         shell:
-            "fastsegm -q write-settings --json {params.settings:q} --out {output} > {log} 2>&1"
+            "fastsegm write-settings --json {params.settings:q} --out {output} > {log} 2>&1"
 
     rule pretrain_feature_model:
         input:
@@ -60,8 +60,8 @@ else:
             runtime=minutes(30, 48 * 60),
             gpu=GPU,
         shell:
-            "fastsegm -q pretrain --preset {params.preset} --dataset {params.dataset} --root {params.root}"
-            " --split {input.train} --config {input.settings} --seed {params.seed} --out {output}"
+            "fastsegm pretrain --preset {params.preset} --dataset {params.dataset} --root {params.root}"
+            " --train-split {input.train} --config {input.settings} --seed {params.seed} --out {output}"
             " --threads {threads} " + DEVICE + " > {log} 2>&1"
 
 
@@ -81,4 +81,4 @@ rule make_random_init:
         mem_mb=4000,
         runtime=10,
     shell:
-        "fastsegm -q random-init --like {input} --seed {params.seed} --out {output} > {log} 2>&1"
+        "fastsegm random-init --like {input} --seed {params.seed} --out {output} > {log} 2>&1"

@@ -16,7 +16,7 @@ rule write_method_settings:
         mem_mb=500,
         runtime=2,
     shell:
-        "fastsegm -q write-settings --json {params.settings:q} --out {output} > {log} 2>&1"
+        "fastsegm write-settings --json {params.settings:q} --out {output} > {log} 2>&1"
 
 
 def tune_inputs(wildcards):
@@ -54,7 +54,7 @@ rule tune_method:
         runtime=minutes(20, 12 * 60),
         gpu=GPU,
     shell:
-        "fastsegm -q tune {params.options} --model {input.model} --dataset {wildcards.dataset}"
+        "fastsegm tune {params.options} --model {input.model} --dataset {wildcards.dataset}"
         " --root {params.root} --train-split {input.train} --val-split {input.val}"
         " --config {input.settings} --out {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"
 
@@ -112,8 +112,8 @@ for _group in PLAN.training_groups():
             runtime=minutes(20, 6 * 60),
             gpu=GPU,
         shell:
-            "fastsegm -q train --protocol {params.protocol} --method {params.method} --head {params.head}"
-            " --model {input.model} --dataset {params.dataset} --root {params.root} --split {input.train}"
+            "fastsegm train --protocol {params.protocol} --method {params.method} --head {params.head}"
+            " --model {input.model} --dataset {params.dataset} --root {params.root} --train-split {input.train}"
             " {params.configs} --trial {wildcards.trial} --seed {params.seed} --run " + RUN +
             " {params.options} --out {params.out} --cache {output.cache} --threads {threads} " + DEVICE +
             " > {log} 2>&1"

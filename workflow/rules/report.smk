@@ -14,7 +14,7 @@ rule write_report_methods:
         mem_mb=500,
         runtime=2,
     shell:
-        "fastsegm -q write-settings --json {params.methods:q} --out {output} > {log} 2>&1"
+        "fastsegm write-settings --json {params.methods:q} --out {output} > {log} 2>&1"
 
 
 rule write_provenance:
@@ -31,7 +31,7 @@ rule write_provenance:
         mem_mb=1000,
         runtime=5,
     shell:
-        "fastsegm -q provenance --config-json {params.config:q} --seed " + str(SETTINGS["seed"]) +
+        "fastsegm provenance --config-json {params.config:q} --seed " + str(SETTINGS["seed"]) +
         " " + DEVICE + " --out {output} > {log} 2>&1"
 
 
@@ -62,6 +62,6 @@ rule render_report:
         mem_mb=2000,
         runtime=10,
     shell:
-        "fastsegm -q report --results-csv {input.results} --timings-csv {input.timings}"
+        "fastsegm report --results-csv {input.results} --timings-csv {input.timings}"
         " --methods {input.methods} --provenance {input.provenance} --tuning {input.tuning}"
         " --out {params.out} > {log} 2>&1"
