@@ -71,7 +71,7 @@ def test_cli_rejects_bad_budgets_and_trials(micro_data, pretrained, tmp_path, ca
     from fastsegm.cli import main
 
     common = ["finetune", "--baseline", "full", "--model", str(pretrained), "--dataset", "synth_ycbv",
-              "--root", str(micro_data["root"]), "--train", str(micro_data["train"]), "--out", str(tmp_path)]
+              "--root", str(micro_data["root"]), "--train-split", str(micro_data["train"]), "--out", str(tmp_path)]
     with pytest.raises(SystemExit) as exit_info:
         main(common + ["--time-budget", "5,x"])
     assert exit_info.value.code == 2 and "comma-separated seconds" in capsys.readouterr().err

@@ -106,8 +106,8 @@ def test_finetune_and_predict_commands(micro_data, pretrained, tmp_path, capsys)
                       "time_budgets: [1, 2]\n")
     out = tmp_path / "run"
     code = main(["-q", "finetune", "--baseline", "output_layers", "--model", str(pretrained),
-                 "--dataset", "synth_ycbv", "--root", str(micro_data["root"]), "--train", str(micro_data["train"]),
-                 "--val", str(micro_data["val"]), "--out", str(out), "--config", str(config), "--trial", "2",
+                 "--dataset", "synth_ycbv", "--root", str(micro_data["root"]), "--train-split", str(micro_data["train"]),
+                 "--val-split", str(micro_data["val"]), "--out", str(out), "--config", str(config), "--trial", "2",
                  "--run", "micro", "--variant", "one_epoch", "--no-shuffle", "--threads", "1",
                  "--method", "output_layers_lr2"])
     assert code == 0

@@ -48,8 +48,8 @@ def inputs(tmp_path):
 def test_extract_command_writes_a_cache(inputs, tmp_path):
     out = tmp_path / "cache"
     args = ["-q", "extract", "--model", str(inputs["model"]), "--dataset", str(inputs["manifest"]),
-            "--root", str(inputs["root"]), "--split", str(inputs["split"]), "--out", str(out),
-            "--n-b-max", "2", "--seed", "4", "--bs", "30", "--shard-size", "2", "--device", "cpu"]
+            "--root", str(inputs["root"]), "--train-split", str(inputs["split"]), "--out", str(out),
+            "--n-b", "1,2", "--seed", "4", "--bs", "30", "--shard-size", "2", "--device", "cpu"]
     assert main(args) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["complete"] and manifest["config"]["quota"] == 20 and manifest["classes"] == [1, 2]
@@ -62,11 +62,12 @@ def test_extract_command_writes_a_cache(inputs, tmp_path):
 
 def test_extract_command_reports_bad_input(inputs, tmp_path, capsys):
     args = ["extract", "--model", str(inputs["model"]), "--dataset", str(inputs["manifest"]),
-            "--root", str(inputs["root"]), "--split", str(tmp_path / "nope.txt"), "--out", str(tmp_path),
-            "--n-b-max", "2", "--seed", "0"]
+            "--root", str(inputs["root"]), "--train-split", str(tmp_path / "nope.txt"), "--out", str(tmp_path),
+            "--n-b", "2", "--seed", "0"]
     assert main(args) == 2
     assert "nope.txt" in capsys.readouterr().err
-    args[args.index("--split") + 1] = str(inputs["split"])
-    args[args.index("--n-b-max") + 1] = "0"
-    assert main(args) == 2
-    assert "n_B" in capsys.readouterr().err
+    args[args.index("--train-split") + 1] = str(inputs["split"])
+    args[args.index("--n-b") + 1] = "0"
+    with pytest.raises(SystemExit) as exit_info:  # a usage error, before anything is read
+        main(args)
+    assert exit_info.value.code == 2 and "--n-b: expected positive integers" in capsys.readouterr().err

@@ -19,7 +19,7 @@ def feature_task(tmp_path_factory):
 
 def _args(root, out, *extra):
     return ["-q", "pretrain", "--preset", "tiny_c4", "--dataset", "synth_feature",
-            "--root", str(root / "synth_feature"), "--split", str(root / "splits" / "train.txt"),
+            "--root", str(root / "synth_feature"), "--train-split", str(root / "splits" / "train.txt"),
             "--out", str(out), *extra]
 
 

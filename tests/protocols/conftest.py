@@ -82,7 +82,7 @@ def build_micro(base: Path, seed: int = 0) -> MicroData:
         "checkpoint_every": 1000, "preset_options": MICRO_PRESET_OPTIONS}))
     pretrained = base / "pretrained.pt"
     run_cli("pretrain", "--dataset", "synth_feature", "--root", root / "synth_feature",
-            "--split", splits / "synth_feature" / "train.txt", "--config", pretrain_config,
+            "--train-split", splits / "synth_feature" / "train.txt", "--config", pretrain_config,
             "--out", pretrained, "--seed", seed)
     method_config = base / "method_micro.yaml"
     method_config.write_text(yaml.safe_dump(MICRO_METHOD_CONFIG))

@@ -30,7 +30,7 @@ MARGIN = 3.5
 def _train(micro, tmp_path, protocol: str, model, tag: str, cache=None):
     out = tmp_path / f"{tag}_{protocol}"
     args = ["train", "--protocol", protocol, "--model", model, "--dataset", "synth_ycbv",
-            "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "train"),
+            "--root", micro.data("synth_ycbv"), "--train-split", micro.split("synth_ycbv", "train"),
             "--config", micro.method_config, "--trial", "0", "--seed", "0", "--n-b", "2,3",
             "--out", out, "--run", "micro"]
     run_cli(*args, *(["--cache", cache] if cache else []))
@@ -61,8 +61,8 @@ def run_end_to_end(micro, tmp_path, eval_splits: dict) -> dict:
     # `fastsegm extract` first: Ours' training then reuses that cache instead of extracting again.
     cache = tmp_path / "ours_cache"
     run_cli("extract", "--model", micro.pretrained, "--dataset", "synth_ycbv",
-            "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "train"),
-            "--out", cache / "extraction_rpn-detection-segmentation", "--n-b-max", "3", "--bs", "50",
+            "--root", micro.data("synth_ycbv"), "--train-split", micro.split("synth_ycbv", "train"),
+            "--out", cache / "extraction_rpn-detection-segmentation", "--n-b", "3", "--bs", "50",
             "--seed", "0")
     found = {}
     for protocol in PROTOCOLS:

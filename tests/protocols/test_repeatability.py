@@ -27,7 +27,7 @@ def _check_no_nondeterministic_op(caught) -> None:
 
 def _train_predict_evaluate(micro, out, gt):
     run_cli("train", "--protocol", "ours_serial", "--model", micro.pretrained, "--dataset", "synth_ycbv",
-            "--root", micro.data("synth_ycbv"), "--split", micro.split("synth_ycbv", "train"),
+            "--root", micro.data("synth_ycbv"), "--train-split", micro.split("synth_ycbv", "train"),
             "--config", micro.method_config, "--trial", "0", "--seed", "3", "--n-b", "2",
             "--out", out, "--run", "micro", "--threads", "1")
     run_cli("predict", "--model", out / "model_nB2.pt", "--dataset", "synth_ycbv",
@@ -56,7 +56,7 @@ def test_train_predict_evaluate_twice_gives_identical_files(micro, tmp_path):
 def test_pretrain_twice_gives_identical_weights(micro, tmp_path):
     def pretrain(out):
         run_cli("pretrain", "--dataset", "synth_feature", "--root", micro.data("synth_feature"),
-                "--split", micro.split("synth_feature", "train"), "--config", micro.pretrain_config,
+                "--train-split", micro.split("synth_feature", "train"), "--config", micro.pretrain_config,
                 "--iterations", "12", "--out", out, "--seed", "5", "--threads", "1")
         return load_model_file(out).tensors
 

@@ -225,7 +225,7 @@ def test_bad_inputs_are_named(micro, tmp_path, change, error, message):
 
 def test_cli_prints_bad_input_without_traceback(micro, tmp_path, capsys):
     code = main(["-q", "train", "--protocol", "nope", "--model", str(micro.pretrained), "--dataset", "synth_ycbv",
-                 "--root", str(micro.data("synth_ycbv")), "--split", str(micro.split("synth_ycbv", "train")),
+                 "--root", str(micro.data("synth_ycbv")), "--train-split", str(micro.split("synth_ycbv", "train")),
                  "--trial", "0", "--seed", "0", "--out", str(tmp_path)])
     assert code == 2 and "fastsegm train: error: unknown protocol 'nope'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
