@@ -105,8 +105,8 @@ def data_options() -> argparse.ArgumentParser:
     parent = argparse.ArgumentParser(add_help=False)
     group = parent.add_argument_group(DATA_GROUP)
     group.add_argument("--dataset", required=True, metavar="NAME|YAML",
-                       help="dataset manifest: a name from data_manifests/ (ycbv, ho3d, synth_feature, "
-                            "synth_ycbv, synth_ho3d) or a manifest file; see docs/data_formats.md#manifests")
+                       help="dataset manifest: a name from data_manifests/ (e.g. ycbv, ho3d, synth_ycbv) "
+                            "or a manifest file; see docs/data_formats.md#manifests")
     group.add_argument("--root", required=True, metavar="DIR", help="the dataset's folder")
     return parent
 

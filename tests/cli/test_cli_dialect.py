@@ -94,6 +94,14 @@ def test_shared_concepts_have_one_spelling_and_one_dest_in_every_step():
             assert "--n-B" not in action.option_strings and "--n-b-max" not in shown, name
 
 
+def test_every_steps_help_renders_without_the_old_spellings():
+    for name, parser in steps().items():
+        text = parser.format_help()
+        assert f"usage: fastsegm {name}" in text
+        for old in (*DEPRECATED_FLAGS, "--n-B"):
+            assert not re.search(rf"(?<![\w-]){re.escape(old)}(?![\w-])", text), (name, old)
+
+
 def test_training_steps_say_train_split_the_others_split():
     found = {name: {a.dest for a in parser._actions if visible(a)} for name, parser in steps().items()}
     assert {name for name, dests in found.items() if "train_split" in dests} == TRAINING_STEPS
