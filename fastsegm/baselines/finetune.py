@@ -123,7 +123,7 @@ def finetune(baseline: str, pretrained_path: str | os.PathLike, dataset: Any, ou
     run that stops leaves none). Raises ValueError for bad settings or data (naming them),
     FileNotFoundError for a missing model file.
     """
-    from tqdm import tqdm
+    from fastsegm.progress import tqdm
 
     from fastsegm import provenance
 

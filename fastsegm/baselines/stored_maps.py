@@ -42,7 +42,7 @@ class StoredMaps:
     def build(self, model: nn.Module, dataset: Any, device: torch.device, progress: bool = True,
               indices: Sequence[int] | None = None) -> "StoredMaps":
         """One eval-mode backbone pass over `dataset` (of Samples); indices: which items (all)."""
-        from tqdm import tqdm
+        from fastsegm.progress import tqdm
 
         if self.dtype not in _DTYPES:
             raise ValueError(f"stored maps: dtype must be one of {sorted(_DTYPES)}, got {self.dtype!r}")

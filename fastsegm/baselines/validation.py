@@ -55,7 +55,7 @@ def predict_records(predictor: Any, dataset: Any, device: torch.device, batch_si
                     progress: bool = True, desc: str = "predict") -> list[dict[str, Any]]:
     """Run `predictor.predict` (FinetunedPredictor, OnlinePredictor) over a dataset of Samples in
     batches of `batch_size`; return COCO results records (image_id = each Sample's image_id)."""
-    from tqdm import tqdm
+    from fastsegm.progress import tqdm
 
     from fastsegm.data.coco_writers import prediction_records
 

@@ -34,8 +34,8 @@ SECTION_KEYS = ("BS", "n_B", "benchmark_n_B", "extraction", "heads")
 #: method's, docs/method.md#hyper-parameters).
 EXTRACTION_TYPES: dict[str, Any] = {
     "r": float, "float16": bool, "shard_size": int, "batch_size": int, "rpn_pos_iou": float,
-    "rpn_neg_iou": float, "rpn_reg_iou": Optional[float], "det_pos_iou": float, "det_neg_iou": float, "det_positives": str,
-    "pre_nms_top_n": Optional[int], "post_nms_top_n": Optional[int], "nms_thresh": Optional[float],
+    "rpn_neg_iou": float, "rpn_reg_iou": Optional[float], "det_pos_iou": float, "det_neg_iou": float,
+    "det_positives": str, "pre_nms_top_n": Optional[int], "post_nms_top_n": Optional[int], "nms_thresh": Optional[float],
 }
 EXTRACTION_KEYS = tuple(EXTRACTION_TYPES)
 #: The paper's BS and n_B where the config says nothing (docs/method.md#hyper-parameters).

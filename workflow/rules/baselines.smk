@@ -50,8 +50,7 @@ for _group in PLAN.training_groups():
             runtime=minutes(30, 24 * 60),
             gpu=GPU,
         shell:
-            # -q: the bars of fastsegm/baselines are still plain tqdm, which would draw into the log.
-            "fastsegm -q finetune --baseline {params.baseline} --method {params.method} --model {input.model}"
+            "fastsegm finetune --baseline {params.baseline} --method {params.method} --model {input.model}"
             " --dataset {params.dataset} --root {params.root} --train-split {input.train} --config {input.settings}"
             " {params.options} --trial {wildcards.trial} --seed {params.seed} --run " + RUN +
             " --out {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"

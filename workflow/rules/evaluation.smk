@@ -32,8 +32,7 @@ for _group in PLAN.prediction_groups():
             runtime=minutes(10, 240),
             gpu=GPU,
         shell:
-            # -q: a baseline's predictions go through fastsegm/baselines' plain tqdm bar (see finetune).
-            "fastsegm -q predict --models {input.indexes} --dataset {params.dataset} --root {params.root}"
+            "fastsegm predict --models {input.indexes} --dataset {params.dataset} --root {params.root}"
             " --split {input.test} --out-dir {params.out} --threads {threads} " + DEVICE + " > {log} 2>&1"
 
 
