@@ -35,12 +35,13 @@ TINY_ANCHOR_SIZES = (16, 24, 36, 54, 80)
 TINY_ASPECT_RATIOS = (0.5, 1.0, 2.0)
 #: Total stride of `TinyBackbone`.
 TINY_STRIDE = 8
-#: Test-mode post-NMS proposals per image. The paper keeps 300 of the ~18,000 anchors of a 640x480
-#: image (a 40x30 map x 15 anchor types); a 160x120 image has 4,500 (20x15 x 15), and the same
-#: share is 75. 100 keeps that scale: on the tiny test sets it changed a fine-tuned baseline's
-#: mAP50 by under 0.5 points and made its prediction 2.3x faster (the box head runs on every
-#: proposal). Extraction, the On-line RPN and prediction all read it from the network.
-TINY_TEST_PROPOSALS = 100
+#: Test-mode post-NMS proposals per image: the paper's 300. The paper keeps 300 of the ~18,000
+#: anchors of a 640x480 image; a 160x120 image has 4,500, and the same share would be 75. 100 was
+#: measured on the tiny run: a fine-tuned baseline predicted 2.3x faster with its mAP50 within 0.5
+#: points, but Ours lost about 3 points of mAP50 segm on synth_ho3d (its On-line RPN ranks the
+#: held objects lower), so the paper's value stays. Extraction, the On-line RPN and prediction
+#: all read the value from the network (`rpn_post_nms_top_n_test` sets it).
+TINY_TEST_PROPOSALS = 300
 
 
 def _conv_gn_relu(in_channels: int, out_channels: int, stride: int = 1, kernel_size: int = 3,
@@ -109,8 +110,8 @@ def build_tiny_c4(num_classes: int, width: int = 128, head_width: int = 256, bot
     min_size / max_size: torchvision's resize (120 / 160 keeps a 160x120 image as it is).
     box_pool_size: RoIAlign bins of the box head (res5 halves them before the average pool).
     Test-mode proposals: pre-NMS 1000 and NMS 0.7 as in the paper, post-NMS
-    `rpn_post_nms_top_n_test` (see TINY_TEST_PROPOSALS and docs/method.md#departures; 300 gives
-    the paper's selection); training samples fewer proposals and RoIs than torchvision's defaults
+    `rpn_post_nms_top_n_test` (default TINY_TEST_PROPOSALS, the paper's 300; see
+    docs/method.md#network-and-feature-taps); training samples fewer proposals and RoIs than torchvision's defaults
     because the images hold few objects (pre-NMS `rpn_pre_nms_top_n_train` 1000, post-NMS
     `rpn_post_nms_top_n_train` 500 per image). box_nms_thresh: the box predictor's test-time
     per-class NMS IoU (torchvision's 0.5). The fine-tuning baselines replace the training

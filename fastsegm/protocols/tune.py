@@ -6,7 +6,8 @@ protocol fits them (RPN, detection, segmentation); for each, every (sigma, lambd
 fitted on the training features with the other modules at their current values, predicted on
 the validation split (the test-time path: `OnlinePredictor`, COCO results records) and scored
 with `fastsegm.evaluation.evaluate` (VOC07 mAP). The module keeps the best value of its
-selection metric (ties: the first in grid order) before the next module is tuned. One
+selection metric (ties: the configured value when it ties for best, else the first in grid
+order: `select_grid_point`) before the next module is tuned. One
 extraction serves the whole search; a module whose inputs did not change is not refitted
 (`ProtocolRunner` memo), so Ours refits only the module being tuned, while Serial re-extracts
 its second pass whenever the On-line RPN changes.
@@ -47,6 +48,19 @@ def check_grid(values: Sequence[float], name: str) -> list[float]:
     if not grid:
         raise ValueError(f"tune: the {name} grid is empty")
     return grid
+
+
+def select_grid_point(scored: Sequence[tuple[float, float, float]], configured: tuple[float, float]) -> int:
+    """The index of the best (sigma, lambda, score) point. Ties go to the configured values when
+    they are among the best (the validation split gives no reason to move away from them: a
+    saturated split, where every point scores 100, must not pick the grid's first value), else to
+    the first of the best in grid order."""
+    top = max(score for _, _, score in scored)
+    best = [i for i, (_, _, score) in enumerate(scored) if score == top]
+    for i in best:
+        if (scored[i][0], scored[i][1]) == configured:
+            return i
+    return best[0]
 
 
 def _score(runner: Any, n_B: int, overrides: Mapping[str, Any], memo: dict, validation: Any,
@@ -135,7 +149,9 @@ def tune_protocol(protocol: Any, pretrained_path: str | os.PathLike, dataset: st
             scored.append((sigma, lam, scores))
             log.info("tune %s %s %s: sigma %g lambda %g -> %s", protocol.name, dataset, module, sigma, lam,
                      ", ".join(f"{k} {v:.1f}" for k, v in scores.items()))
-        chosen = max(range(len(scored)), key=lambda i: (scored[i][2][metric], -i))
+        configured = settings["heads"][module]
+        chosen = select_grid_point([(sig, lam, sc[metric]) for sig, lam, sc in scored],
+                                   (float(configured["sigma"]), float(configured["lambda"])))
         best[module] = {"sigma": scored[chosen][0], "lambda": scored[chosen][1]}
         for index, (sigma, lam, scores) in enumerate(scored):
             rows.append({"dataset": dataset, "method": method or protocol.name, "protocol": protocol.name,

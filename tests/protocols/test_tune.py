@@ -8,7 +8,7 @@ import pytest
 
 from fastsegm.protocols.method_config import load_method_config, resolve_protocol_config
 from fastsegm.protocols.runner import ProtocolRunner
-from fastsegm.protocols.tune import tune_protocol
+from fastsegm.protocols.tune import select_grid_point, tune_protocol
 
 from .conftest import run_cli
 
@@ -56,3 +56,15 @@ def test_bad_tune_requests_are_named(micro, tmp_path, change, message):
         tune_protocol(args["protocol"], micro.pretrained, "synth_ycbv", micro.data("synth_ycbv"),
                       micro.split("synth_ycbv", "train"), args["val_split"], micro.method_config, 0, 2,
                       args["sigmas"], args["lambdas"], tmp_path / "out", modules=args["modules"], progress=False)
+
+
+def test_ties_keep_the_configured_value_else_the_first_in_grid_order():
+    # A saturated validation split: every point scores 100, so nothing argues for moving away
+    # from the configured sigma / lambda.
+    saturated = [(5.0, 1e-3, 100.0), (10.0, 1e-3, 100.0), (20.0, 1e-3, 100.0)]
+    assert select_grid_point(saturated, (10.0, 1e-3)) == 1
+    assert select_grid_point(saturated, (15.0, 1e-3)) == 0   # configured value not on the grid
+    # A strictly better point wins over the configured one.
+    assert select_grid_point([(5.0, 1e-3, 90.0), (10.0, 1e-3, 80.0)], (10.0, 1e-3)) == 0
+    # A tie among the best but not with the configured value: the first of the best.
+    assert select_grid_point([(5.0, 1e-3, 70.0), (10.0, 1e-3, 90.0), (20.0, 1e-3, 90.0)], (5.0, 1e-3)) == 1
