@@ -52,26 +52,28 @@ def _choice(value: Any, choices: Iterable[str], where: str) -> str | None:
     return str(value)
 
 
-def _count(value: Any, where: str) -> int | None:
+def _number(value: Any) -> float | None:
+    """A cell read as a number: None when empty, NaN when it is not a number (bools included)."""
     if value is None or value == "":
         return None
+    if isinstance(value, bool):
+        return math.nan
     try:
-        number = float(value)
+        return float(value)
     except (TypeError, ValueError):
-        number = math.nan
-    if isinstance(value, bool) or not number.is_integer() or number < 0:
+        return math.nan
+
+
+def _count(value: Any, where: str) -> int | None:
+    number = _number(value)
+    if number is not None and not (number.is_integer() and number >= 0):
         raise ValueError(f"{where} = {value!r}: expected an integer >= 0")
-    return int(number)
+    return None if number is None else int(number)
 
 
 def _level(value: Any, where: str) -> float | None:
-    if value is None or value == "":
-        return None
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
-    if isinstance(value, bool) or not 0.0 < number < 1.0:
+    number = _number(value)
+    if number is not None and not 0.0 < number < 1.0:
         raise ValueError(f"{where} = {value!r}: expected a coverage between 0 and 1 (e.g. 0.95)")
     return number
 

@@ -123,7 +123,9 @@ def test_epochs_per_dataset_and_baseline():
     ({"bias_lr_factor": 0}, "bias_lr_factor must be a number > 0"),
     ({"bias_weight_decay": -1e-4}, "bias_weight_decay must be >= 0"),
     ({"rpn_pre_nms_top_n_train": 0}, "rpn_pre_nms_top_n_train must be an integer >= 1"),
-    ({"rpn_post_nms_top_n_train": 2.5}, "rpn_post_nms_top_n_train must be an integer >= 1"),
+    ({"rpn_post_nms_top_n_train": 0}, "rpn_post_nms_top_n_train must be an integer >= 1"),
+    # Not a whole number: the type check where the file is read names the key first.
+    ({"rpn_post_nms_top_n_train": 2.5}, "'rpn_post_nms_top_n_train' must be an integer or null, got 2.5"),
     ({"box_nms_thresh": 1.5}, "box_nms_thresh must be in \\(0, 1\\]"),
 ])
 def test_bad_config_values(values, message):
