@@ -107,10 +107,10 @@ def extract_features(model: nn.Module, taps: FeatureTaps, dataset: Any, out_dir:
     num_images = len(dataset)
     if num_images == 0:
         raise ValueError("the training set is empty: nothing to extract")
-    selection = rpn_test_selection(model.rpn)
-    pre_nms_top_n = selection["pre_nms_top_n"] if pre_nms_top_n is None else pre_nms_top_n
-    post_nms_top_n = selection["post_nms_top_n"] if post_nms_top_n is None else post_nms_top_n
-    nms_thresh = selection["nms_thresh"] if nms_thresh is None else nms_thresh
+    selection = rpn_test_selection(model.rpn, pre_nms_top_n=pre_nms_top_n, post_nms_top_n=post_nms_top_n,
+                                   nms_thresh=nms_thresh)
+    pre_nms_top_n, post_nms_top_n, nms_thresh = (selection[k] for k in ("pre_nms_top_n", "post_nms_top_n",
+                                                                        "nms_thresh"))
     quota = negative_quota(n_B_max, BS, num_images)
     settings = SamplingSettings(quota=quota, seed=int(seed), r=float(r), rpn_pos_iou=rpn_pos_iou,
                                 rpn_neg_iou=rpn_neg_iou, rpn_reg_iou=rpn_reg_iou,

@@ -36,16 +36,21 @@ def frozen(model: nn.Module) -> Iterator[nn.Module]:
             module.training = mode
 
 
-def rpn_test_selection(rpn: nn.Module) -> dict[str, int | float]:
-    """A torchvision RPN's test-mode proposal selection: {pre_nms_top_n, post_nms_top_n, nms_thresh}.
+def rpn_test_selection(rpn: nn.Module, **given: int | float | None) -> dict[str, int | float]:
+    """A torchvision RPN's test-mode proposal selection: {pre_nms_top_n, post_nms_top_n, nms_thresh},
+    with the values `given` (not None) in place of the RPN's own.
 
     The selection belongs to the network (its preset sets it): extraction, the On-line RPN and
     prediction use these values unless told otherwise, so the proposals that train a classifier
     and those it is tested on are picked alike. Raises ValueError for another kind of RPN."""
     if not all(hasattr(rpn, name) for name in ("_pre_nms_top_n", "_post_nms_top_n", "nms_thresh")):
         raise ValueError(f"model.rpn is a {type(rpn).__name__}, expected torchvision's RegionProposalNetwork")
-    return {"pre_nms_top_n": int(rpn._pre_nms_top_n["testing"]),
-            "post_nms_top_n": int(rpn._post_nms_top_n["testing"]), "nms_thresh": float(rpn.nms_thresh)}
+    own = {"pre_nms_top_n": int(rpn._pre_nms_top_n["testing"]),
+           "post_nms_top_n": int(rpn._post_nms_top_n["testing"]), "nms_thresh": float(rpn.nms_thresh)}
+    unknown = set(given) - set(own)
+    if unknown:
+        raise ValueError(f"unknown proposal selection setting(s) {sorted(unknown)}; expected {sorted(own)}")
+    return {**own, **{key: value for key, value in given.items() if value is not None}}
 
 
 @contextlib.contextmanager

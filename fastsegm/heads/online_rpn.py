@@ -20,12 +20,6 @@ from fastsegm.features.network_pass import rpn_test_selection
 from fastsegm.heads.modules import OnlineModule
 from fastsegm.models.taps import FeatureTaps, get_submodule
 
-#: Test-mode proposal selection of the R-50 presets (authors' config; docs/method.md#on-line-rpn).
-#: The selection itself belongs to the network: `rpn_test_selection` reads it from the RPN.
-TEST_PRE_NMS_TOP_N = 1000
-TEST_POST_NMS_TOP_N = 300
-TEST_NMS_THRESH = 0.7
-
 
 class OnlineRPNHead(nn.Module):
     """Drop-in replacement of torchvision's `RPNHead` whose output layers are the On-line RPN.
@@ -76,19 +70,17 @@ def proposal_network(model: nn.Module, head: nn.Module, pre_nms_top_n: int | Non
     The model itself is not modified.
     """
     rpn = model.rpn
-    own = rpn_test_selection(rpn)
-    pre_nms_top_n = own["pre_nms_top_n"] if pre_nms_top_n is None else pre_nms_top_n
-    post_nms_top_n = own["post_nms_top_n"] if post_nms_top_n is None else post_nms_top_n
-    nms_thresh = own["nms_thresh"] if nms_thresh is None else nms_thresh
+    selection = rpn_test_selection(rpn, pre_nms_top_n=pre_nms_top_n, post_nms_top_n=post_nms_top_n,
+                                   nms_thresh=nms_thresh)
     new = RegionProposalNetwork(
         rpn.anchor_generator, head,
         fg_iou_thresh=float(rpn.proposal_matcher.high_threshold),
         bg_iou_thresh=float(rpn.proposal_matcher.low_threshold),
         batch_size_per_image=int(rpn.fg_bg_sampler.batch_size_per_image),
         positive_fraction=float(rpn.fg_bg_sampler.positive_fraction),
-        pre_nms_top_n=dict(training=rpn._pre_nms_top_n["training"], testing=int(pre_nms_top_n)),
-        post_nms_top_n=dict(training=rpn._post_nms_top_n["training"], testing=int(post_nms_top_n)),
-        nms_thresh=float(nms_thresh), score_thresh=float(rpn.score_thresh))
+        pre_nms_top_n=dict(training=rpn._pre_nms_top_n["training"], testing=int(selection["pre_nms_top_n"])),
+        post_nms_top_n=dict(training=rpn._post_nms_top_n["training"], testing=int(selection["post_nms_top_n"])),
+        nms_thresh=float(selection["nms_thresh"]), score_thresh=float(rpn.score_thresh))
     return new.train(rpn.training)
 
 

@@ -117,3 +117,10 @@ def test_bad_inputs(fitted_modules):
         model.rpn.head([torch.zeros(1, C_R, 2, 2), torch.zeros(1, C_R, 1, 1)])
     with pytest.raises(ValueError, match="16-d"):
         model.rpn.head.online_rpn.check_features(torch.zeros(3, 5), "test")
+
+
+def test_proposal_selection_names_an_unknown_setting():
+    model, _ = build_tiny_maskrcnn()
+    with pytest.raises(ValueError, match="post_nms_top"):
+        rpn_test_selection(model.rpn, post_nms_topn=100)
+    assert rpn_test_selection(model.rpn, post_nms_top_n=None) == rpn_test_selection(model.rpn)
