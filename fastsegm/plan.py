@@ -101,9 +101,16 @@ class Plan(ReportFiles):
                 if variant == "random_init" and "protocol" not in methods[name]:
                     raise PlanError(f"config key variants.random_init: {name!r} is a baseline; the "
                                     f"random-init control is for kernel-head methods")
-                if variant == "incremental" and methods[name].get("protocol") != "ours":
-                    raise PlanError(f"config key variants.incremental: {name!r} is not of protocol ours; "
-                                    f"the incremental learner teaches protocol Ours object by object")
+                if variant in ("incremental", "stream") and methods[name].get("protocol") != "ours":
+                    raise PlanError(f"config key variants.{variant}: {name!r} is not of protocol ours; "
+                                    f"the {'incremental learner' if variant == 'incremental' else 'stream'} "
+                                    f"trains protocol Ours")
+                if variant in ("incremental", "stream") and self.head(name) != "falkon":
+                    raise PlanError(f"config key variants.{variant}: {name!r} has head {self.head(name)!r}; "
+                                    f"the {variant} variant fits FALKON heads")
+                if variant == "depth_masks" and "protocol" not in methods[name]:
+                    raise PlanError(f"config key variants.depth_masks: {name!r} is a baseline; the depth-mask "
+                                    f"variant trains kernel-head methods")
         for name in self.config["contact_sheet"]:
             if name not in methods:
                 raise PlanError(f"config key contact_sheet: {name!r} is not a key of methods ({', '.join(methods)})")
@@ -153,6 +160,19 @@ class Plan(ReportFiles):
         if self.synthetic:
             return f"{self.root}/data/{name}"
         return self.dataset_settings(name)["root"]
+
+    def has_depth(self, name: str) -> bool:
+        """Whether dataset `name` has the depth frames `fastsegm depth-masks` reads (HO-3D's layout)."""
+        from fastsegm.data.manifest import load_manifest
+
+        return load_manifest(name).format == "ho3d"
+
+    def depth_root(self, name: str) -> str:
+        """The copy of dataset `name` whose masks come from depth (`fastsegm depth-masks`)."""
+        return f"{self.root}/data/depth_masks/{name}"
+
+    def depth_summary(self, name: str) -> str:
+        return f"{self.depth_root(name)}/depth_masks.json"
 
     def split_options(self, name: str) -> list[str]:
         settings = {} if self.synthetic else self.dataset_settings(name)
@@ -264,11 +284,13 @@ class Plan(ReportFiles):
         return int(self.method_settings(dataset, method)["benchmark_n_B"])
 
     # -- the grid ----------------------------------------------------------------------------
-    def variants_of(self, method: str) -> list[str]:
-        """The variants a method runs in: its own configuration, the configured ablations and,
-        for a baseline, its budget curve."""
+    def variants_of(self, method: str, dataset: str | None = None) -> list[str]:
+        """The variants a method runs in (on `dataset`, when given): its own configuration, the
+        configured ablations and, for a baseline, its budget curve. depth_masks runs only on a
+        dataset with depth frames in HO-3D's layout (`has_depth`)."""
         found = [BASE_VARIANT]
-        found += [v for v, names in self.config["variants"].items() if method in names]
+        found += [v for v, names in self.config["variants"].items() if method in names
+                  and (v != "depth_masks" or dataset is None or self.has_depth(dataset))]
         if self.kind(method) == "baseline" and self.config["budgets_s"]:
             found.append("budgets")
         return found
@@ -284,6 +306,8 @@ class Plan(ReportFiles):
     def model_stems(self, dataset: str, method: str, variant: str) -> tuple[str, ...]:
         if variant == "incremental":
             return ("model_incremental",)
+        if variant == "stream":
+            return ("model_stream",)
         if self.kind(method) == "protocol":
             settings = self.method_settings(dataset, method)
             sweep = settings["n_B"] if variant == BASE_VARIANT else [settings["benchmark_n_B"]]
@@ -301,8 +325,9 @@ class Plan(ReportFiles):
     def training_run(self, dataset: str, method: str, variant: str, trial: int | str) -> TrainingRun:
         if method not in self.methods:
             raise PlanError(f"no method {method!r} in the config's methods table")
-        if variant not in self.variants_of(method):
-            raise PlanError(f"method {method!r} has no variant {variant!r} ({', '.join(self.variants_of(method))})")
+        if variant not in self.variants_of(method, dataset):
+            raise PlanError(f"method {method!r} has no variant {variant!r} on {dataset} "
+                            f"({', '.join(self.variants_of(method, dataset))})")
         trial = int(trial)
         return TrainingRun(dataset, method, variant, trial, self.seed(trial), self.kind(method),
                            self.model_stems(dataset, method, variant), self.folder(dataset, method, variant, trial))
@@ -312,7 +337,7 @@ class Plan(ReportFiles):
         """Every training folder of the run, in table order (dataset, method, variant, trial)."""
         return [self.training_run(dataset, method, variant, trial)
                 for dataset in self.targets for method in self.methods
-                for variant in self.variants_of(method) for trial in range(self.trials_of(variant, method))]
+                for variant in self.variants_of(method, dataset) for trial in range(self.trials_of(variant, method))]
 
     def training_groups(self) -> list[list[TrainingRun]]:
         """The training runs grouped by (dataset, method, variant): a group's trials differ only

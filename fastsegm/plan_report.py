@@ -49,6 +49,24 @@ class ReportFiles:
         incremental curves."""
         return [f"{run.folder}/models/incremental.csv" for run in self.training_runs if run.variant == "incremental"]
 
+    def false_positive_files(self) -> list[str]:
+        """The false_positives.csv of every incremental run: the report's false-positive tables."""
+        return [f"{run.folder}/models/false_positives.csv" for run in self.training_runs
+                if run.variant == "incremental"]
+
+    def stream_files(self) -> list[str]:
+        """The stream.json of every stream run (`fastsegm stream`): joined to its metrics in results.csv."""
+        return [f"{run.folder}/models/stream.json" for run in self.training_runs if run.variant == "stream"]
+
+    def depth_targets(self) -> list[str]:
+        """The target datasets on which some method trains on depth-derived masks."""
+        return [d for d in self.targets if any(r.dataset == d and r.variant == "depth_masks"
+                                               for r in self.training_runs)]
+
+    def depth_summaries(self) -> list[str]:
+        """The depth_masks.json of each depth target: what the depth extraction kept."""
+        return [self.depth_summary(d) for d in self.depth_targets()]
+
     def tuning_files(self) -> list[str]:
         """The tune.csv of every tuned (dataset, method): the report shows their grids."""
         return [f"{self.tuning_dir(d, m)}/tune.csv" for d in self.targets for m in self.methods

@@ -8,7 +8,9 @@ object, and classes whose images all wait are taught together with the next one)
 `replay_incremental` teaches the steps one after another and, after each, scores the model on
 the test images that show a class seen so far, with the ground truth of the seen classes only
 (an object not taught yet is background: calling it a known class is a false positive, the
-problem of Fig. 10). One row per step goes to OUT/incremental.csv.
+problem of Fig. 10). One row per step goes to OUT/incremental.csv, and one per update after the
+first to OUT/false_positives.csv: the old classes' false positives on the new object's test images
+before and after the update, with and without retraining them (`fastsegm.incremental.false_positives`).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from fastsegm.atomic import atomic_open
+from fastsegm.incremental.false_positives import CSV_NAME as FP_CSV_NAME, write_false_positive_csv
 
 log = logging.getLogger(__name__)
 
@@ -240,7 +243,7 @@ def replay_incremental(pretrained_path: str | os.PathLike, dataset: str, root: s
     continued, so a crashed run resumes. max_steps: stop after that many steps (None: all).
     method / variant / head: the run's identity in the model's meta and its timing rows (the
     workflow runs the replay as variant "incremental" of its Ours method).
-    Writes OUT/incremental.csv after every step and, at the end, OUT/model_incremental.pt (a
+    Writes OUT/incremental.csv and OUT/false_positives.csv after every step and, at the end, OUT/model_incremental.pt (a
     "kernel_heads" file for `fastsegm predict`) with OUT/models.json and OUT/timing.csv (each
     phase summed over the updates: the Train Time of teaching every object).
     Raises FileNotFoundError / ValueError naming the bad file or setting.
@@ -287,10 +290,14 @@ def replay_incremental(pretrained_path: str | os.PathLike, dataset: str, root: s
     context = {"run": run, "dataset": manifest.name, "trial": trial, "seed": seed, "n_B": n_B}
     csv_path = out_dir / CSV_NAME
     rows = _rows_done(csv_path, learner.steps_done)
+    fp_path = out_dir / FP_CSV_NAME
+    fp_rows = _false_positive_rows_done(fp_path, learner.steps_done)
     last = len(steps) if max_steps is None else min(len(steps), int(max_steps))
     for position in range(len(rows), last):
+        before = None
         if position >= learner.steps_done:
             step = steps[position]
+            before = learner.modules
             learner.learn(model, taps, SequenceView(train, step.indices), name=step.name, device=device,
                           progress=progress)
         record = learner.history[position]
@@ -302,6 +309,12 @@ def replay_incremental(pretrained_path: str | os.PathLike, dataset: str, root: s
             log.warning("incremental step %d: no row in %s and its model is gone; written unscored", position,
                         csv_path)
             metrics = None
+        if position > 0 and (before is not None or all(r["step"] != position for r in fp_rows)):
+            # Counted when this process taught the step (a resumed step keeps the row it has).
+            fp_rows = [r for r in fp_rows if r["step"] != position]
+            fp_rows.append(_false_positive_row(context, position, steps, test, test_labels, before,
+                                               learner.modules, (model, taps), device))
+            write_false_positive_csv(fp_path, fp_rows)
         rows.append(_step_row(context, record, seen, len(view), metrics))
         write_incremental_csv(csv_path, rows)
         log.info("incremental step %d (%s): %s", position, steps[position].name,
@@ -314,6 +327,32 @@ def replay_incremental(pretrained_path: str | os.PathLike, dataset: str, root: s
         write_timing_csv(out_dir / TIMING_NAME, update_timing_rows(meta, learner.history, str(device)))
         write_models_index(out_dir, [model_entry(out_dir, final, MODEL_KIND, meta)])
     return rows
+
+
+def _false_positive_row(context: Mapping[str, Any], position: int, steps: Sequence[ReplayStep], test: Any,
+                        test_labels: Sequence[Sequence[int]], before: Any, after: Any, network: tuple[Any, Any],
+                        device: Any) -> dict[str, Any]:
+    """The false-positive counts of update `position` (fastsegm.incremental.false_positives);
+    empty counts when the model before it is gone (a resumed run) or no test image shows its classes."""
+    from fastsegm.incremental.false_positives import (IOU_THRESHOLD, SCORE_THRESHOLD, NewClassView,
+                                                      false_positive_counts)
+
+    new = list(steps[position].classes)
+    old = sorted({c for s in steps[:position] for c in s.classes})
+    view = NewClassView(test, test_labels, new, old + new)
+    row = {**context, "step": position, "new_classes": new, "old_classes": old, "images": len(view),
+           "objects": None, "score_threshold": SCORE_THRESHOLD, "iou_threshold": IOU_THRESHOLD}
+    if before is None or not len(view):
+        return row
+    return {**row, **false_positive_counts(network, before, after, view, old, device)}
+
+
+def _false_positive_rows_done(path: Path, steps_done: int) -> list[dict[str, Any]]:
+    from fastsegm.incremental.false_positives import read_false_positive_csv
+
+    if not path.is_file():
+        return []
+    return [row for row in read_false_positive_csv(path) if row["step"] is not None and row["step"] < steps_done]
 
 
 def update_timing_rows(meta: Any, history: Sequence[Any], device: str | None = None) -> list[dict[str, Any]]:

@@ -52,6 +52,15 @@ class FeatureNormalizer(Estimator):
         mu = self.mu_.to(device=X.device, dtype=X.dtype)
         return (X - mu).mul_(float(self.target_norm) / self.mean_norm_)
 
+    @numpy_in_numpy_out
+    def inverse_transform(self, X: torch.Tensor) -> torch.Tensor:
+        """The raw features of normalised ones: X * m / target_norm + mu. Raises NotFittedError."""
+        check_fitted(self, "mu_")
+        check_features(X, "FeatureNormalizer.inverse_transform", allow_empty=True,
+                       n_features=self.n_features_in_, check_finite=False)
+        mu = self.mu_.to(device=X.device, dtype=X.dtype)
+        return (X * (self.mean_norm_ / float(self.target_norm))).add_(mu)
+
     def fit_transform(self, X: torch.Tensor) -> torch.Tensor:
         """fit(X) then transform(X)."""
         return self.fit(X).transform(X)

@@ -309,6 +309,14 @@ def time_of(cell: Cell, key: str = "after_acquisition_s") -> float | None:
     return stat.median if stat.median is not None else stat.mean
 
 
+def stream_time(cell: Cell) -> float | None:
+    """The time a stream comparison uses: a stream run's median time from the last frame to a
+    ready model; for any other cell its time after acquisition (`time_of`)."""
+    if cell.config.get("variant") == STREAM_VARIANT:
+        return cell.stat("last_frame_to_model_s").median
+    return time_of(cell)
+
+
 def nearest_point(points: list[Cell], seconds: float, key: str) -> Cell | None:
     """The point of a trade-off curve whose time after acquisition (`time_of`: its median over
     trials) is nearest `seconds`.
@@ -321,8 +329,16 @@ def nearest_point(points: list[Cell], seconds: float, key: str) -> Cell | None:
     return min(usable, key=lambda c: abs(time_of(c) - seconds))
 
 
+STREAM_VARIANT = "stream"
+
+
 def stream_point(results: ResultSet, dataset: str, name: str, n_B: int) -> Cell | None:
-    """The cell of `name` run with `n_B` Minibootstrap batches: from its curve, else its benchmark cell."""
+    """The cell of `name` in the stream setting with `n_B` Minibootstrap batches: its stream run
+    (`name@stream`, trained from frames arriving at a rate) where it has one with that n_B and a
+    measured time from the last frame, else the n_B point of its curve, else its benchmark cell."""
+    streamed = results.cell(dataset, f"{name}@{STREAM_VARIANT}")
+    if streamed is not None and streamed.config.get("n_B") == n_B and stream_time(streamed) is not None:
+        return streamed
     point = next((c for c in results.curves.get(dataset, {}).get(name, []) if c.config.get("n_B") == n_B), None)
     if point is None:
         cell = results.cell(dataset, name)

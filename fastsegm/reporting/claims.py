@@ -19,7 +19,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping
 
-from fastsegm.reporting.cells import Cell, ResultSet, Stat, nearest_point, stream_point, time_of
+from fastsegm.reporting.cells import (STREAM_VARIANT, Cell, ResultSet, Stat, nearest_point, stream_point,
+                                      stream_time, time_of)
 from fastsegm.reporting.claims_spec import OPERATORS, load_claims_spec
 from fastsegm.reporting.intervals import disjointness
 
@@ -227,9 +228,9 @@ def _stream(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Ma
     key, op, n_B = check["value"], check["op"], check["n_B"]
     desc = f"{check['cell']}.{key} at n_B = {n_B} {op} each baseline at the nearest budget"
     point = stream_point(results, dataset, check["cell"], n_B)
-    if point is None or point.stat(key).mean is None or time_of(point) is None:
+    if point is None or point.stat(key).mean is None or stream_time(point) is None:
         return CheckResult(desc, NOT_RUN, f"no {check['cell']} run at n_B = {n_B} with {key} and timings")
-    t = time_of(point)
+    t = stream_time(point)
     parts, failed, absent, nearest, counts = [], False, [], [], [point.stat(key).n]
     for baseline in check["baselines"]:
         near = nearest_point(results.curves.get(dataset, {}).get(baseline, []), t, key)
@@ -249,7 +250,8 @@ def _stream(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Ma
         return CheckResult(desc, NOT_RUN, "no baseline has a trade-off point with timings "
                                           f"({', '.join(absent)})")
     loaded = f", loaded: {', '.join(point.loaded)}" if point.loaded else ""
-    numbers = (f"{check['cell']} n_B = {n_B} at a median {t:.1f} s after acquisition{loaded}: "
+    when = "after the stream's last frame" if point.config.get("variant") == STREAM_VARIANT else "after acquisition"
+    numbers = (f"{check['cell']} n_B = {n_B} at a median {t:.1f} s {when}{loaded}: "
                f"{_fmt(point.stat(key), key)} {op} " + "; ".join(parts))
     if absent:
         numbers += f" (undecided against {', '.join(absent)}: no trade-off point with timings)"

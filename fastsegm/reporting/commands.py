@@ -7,7 +7,8 @@ import argparse
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     tabulate = subparsers.add_parser(
-        "tabulate", help="metrics JSON + timing CSVs (+ speed files) -> results.csv, per_class.csv, timings.csv",
+        "tabulate", help="metrics JSON + timing CSVs (+ speed and stream files) -> results.csv, per_class.csv, "
+                         "timings.csv",
         description="Join the metrics files of a run with its timing CSVs into the tidy tables the report "
                     "reads: results.csv (one row per metrics file: meta, model, mAPs, COCO cross-check, "
                     "train time), per_class.csv (one row per metrics file and class) and timings.csv "
@@ -19,6 +20,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tabulate.add_argument("--speeds", nargs="*", default=[], metavar="FILE",
                           help="prediction speed files (`{stem}.speed.json`, written by `fastsegm predict "
                                "--models`): each model's test images per second, results.csv's predict_fps")
+    tabulate.add_argument("--streams", nargs="*", default=[], metavar="FILE",
+                          help="stream files (`stream.json`, written by `fastsegm stream --method M --variant V`): "
+                               "the rate, extraction FPS and time from the last frame to a ready model of "
+                               "each stream-trained model, results.csv's stream columns")
     tabulate.add_argument("--results-csv", required=True, help="results.csv to write")
     tabulate.add_argument("--timings-csv", required=True, help="timings.csv to write")
     tabulate.add_argument("--per-class-csv", default=None,
@@ -51,6 +56,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     report.add_argument("--incremental", nargs="*", default=[], metavar="INCREMENTAL_CSV",
                         help="incremental.csv files of `fastsegm incremental` runs (the incremental curves; "
                              "docs/incremental.md)")
+    report.add_argument("--false-positives", nargs="*", default=[], metavar="FALSE_POSITIVES_CSV",
+                        help="false_positives.csv files of `fastsegm incremental` runs (the false-positive "
+                             "tables; docs/incremental.md#false-positives)")
+    report.add_argument("--depth-masks", nargs="*", default=[], metavar="DEPTH_MASKS_JSON",
+                        help="depth_masks.json files of `fastsegm depth-masks` (what the depth extraction kept, "
+                             "beside the depth-mask variant's table; docs/robot.md#ground-truth-from-depth)")
     report.add_argument("--contact-sheets", nargs="*", default=[], metavar="PNG",
                         help="PNGs of test predictions inside --out (`fastsegm contact-sheet`) to show")
     report.add_argument("--run", default=None, help="use only the rows whose meta.run is this")
@@ -67,7 +78,7 @@ def run_tabulate(args: argparse.Namespace) -> int:
     from fastsegm.reporting.tidy import tabulate
 
     counts = tabulate(args.metrics, args.timings, args.results_csv, args.timings_csv, args.per_class_csv,
-                      args.speeds)
+                      args.speeds, args.streams)
     print(f"wrote {args.results_csv} ({counts['results']} rows, per-class {counts['per_class']}) and "
           f"{args.timings_csv} ({counts['timings']} rows)")
     return 0
@@ -96,7 +107,8 @@ def run_report(args: argparse.Namespace) -> int:
         collected = load_tables(args.results_csv, args.timings_csv, args.provenance, args.run, args.per_class_csv)
     report = build_report(collected, args.out, load_methods(args.methods), run=args.run, trials=args.trials,
                           claims_path=args.claims, published_path=args.published, tuning=args.tuning,
-                          incremental=args.incremental, contact_sheets=args.contact_sheets)
+                          incremental=args.incremental, contact_sheets=args.contact_sheets,
+                          false_positives=args.false_positives, depth_masks=args.depth_masks)
     counts: dict[str, int] = {}
     for claim in report.claims:
         counts[claim.status] = counts.get(claim.status, 0) + 1

@@ -39,7 +39,9 @@ VARIANT_WORDING = {
     "baseline": {"one_epoch": "1 epoch: {label}", "no_shuffle": "1 epoch, no shuffling: {label}"},
     "protocol": {"no_shuffle": "{label} (no Stage-2 shuffle)",
                  "random_init": "{label} (randomly initialised network)",
-                 "incremental": "{label} (taught object by object)"},
+                 "incremental": "{label} (taught object by object)",
+                 "stream": "{label} (trained from a stream)",
+                 "depth_masks": "{label} (masks from depth)"},
 }
 
 

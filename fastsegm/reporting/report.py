@@ -24,6 +24,7 @@ from fastsegm.reporting.heads import heads_figure_records, heads_table, plot_hea
 from fastsegm.reporting.methods import PAPER_HEAD, MethodTable
 from fastsegm.reporting.published import load_published, paper_dataset, paper_label, published_results
 from fastsegm.reporting.render import Table, to_csv, to_markdown, write_table
+from fastsegm.reporting.robot_tables import read_depth_summaries, read_false_positives, robot_tables
 from fastsegm.reporting.report_figures import FigureInputs, figures_section, write_figures
 from fastsegm.reporting.runs import Run, join_runs
 from fastsegm.reporting.scoring import conventions_text
@@ -90,7 +91,9 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
                  published_path: str | os.PathLike | None = None,
                  tuning: list[str | os.PathLike] | tuple = (),
                  incremental: list[str | os.PathLike] | tuple = (),
-                 contact_sheets: list[str | os.PathLike] | tuple = ()) -> Report:
+                 contact_sheets: list[str | os.PathLike] | tuple = (),
+                 false_positives: list[str | os.PathLike] | tuple = (),
+                 depth_masks: list[str | os.PathLike] | tuple = ()) -> Report:
     """Compute the report of `collected` and write it under `out_dir`.
 
     methods: the methods file (labels, order, colours, roles, benchmark n_B, trials). run: the run's
@@ -98,8 +101,9 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     the methods file's, else the provenance's, else the most seen). tuning: the tune.csv files of
     the run's tuned methods (their grids become tables). incremental: the incremental.csv files of
     the run's incremental variants (their curves become a figure). contact_sheets: PNGs of test
-    predictions (`fastsegm contact-sheet`) inside `out_dir`, shown as they are. Raises ValueError on
-    bad input.
+    predictions (`fastsegm contact-sheet`) inside `out_dir`, shown as they are. false_positives: the
+    false_positives.csv of the incremental runs; depth_masks: the depth_masks.json of the depth-mask
+    datasets (the robot setting's tables). Raises ValueError on bad input.
     """
     out = Path(out_dir)
     runs = join_runs(collected.metrics, collected.timings)
@@ -117,6 +121,9 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     files: list[str] = []
     tables = paper_tables(measured, paper, published, methods)
     tables += [stream_table(d, measured, paper, published, methods, n_B=_stream_n_B(spec)) for d in datasets]
+    robot = robot_tables(datasets, measured, methods, read_false_positives(false_positives),
+                         read_depth_summaries(depth_masks))
+    tables += robot
     tuned = tuning_tables(tuning, methods)
     for table in tables + tuned:
         files += [str(p.relative_to(out)) for p in write_table(table, out / "tables").values()]

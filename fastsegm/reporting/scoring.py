@@ -27,8 +27,12 @@ COCO_KEYS = tuple(f"coco_{key[1:]}" for key in METRIC_KEYS)
 #: How fast the model predicted: test images per second, from its prediction speed file (not from
 #: the metrics file: `fastsegm tabulate --speeds`, `fastsegm.evaluation.prediction_speed`).
 SPEED_KEYS = ("predict_fps",)
+#: A stream run's measurements (`fastsegm tabulate --streams`, from its stream.json): the rate
+#: (empty for "as fast as read"), the extraction's frames per second, 1 when extraction kept up
+#: with the rate (0 when it fell behind), and the seconds from the last frame to a ready model.
+STREAM_KEYS = ("stream_rate_fps", "stream_extraction_fps", "stream_kept_up", "last_frame_to_model_s")
 #: Every optional number a results row adds to the four mAPs.
-EXTRA_KEYS = CI_KEYS + COCO_KEYS + SPEED_KEYS
+EXTRA_KEYS = CI_KEYS + COCO_KEYS + SPEED_KEYS + STREAM_KEYS
 #: How a file was scored (results.csv columns; `record["evaluation"]`).
 EVALUATION_FIELDS = ("ap_convention", "box_convention", "ci_resamples", "ci_seed", "ci_level")
 
@@ -89,8 +93,8 @@ def _level(value: Any, where: str) -> float | None:
 
 
 def from_metrics_json(data: Mapping[str, Any], path: str) -> dict[str, Any]:
-    """The optional fields of one metrics JSON: CI_KEYS, COCO_KEYS and `evaluation` (SPEED_KEYS come
-    from the speed files). Raises ValueError naming `path` and the field for a malformed `coco`,
+    """The optional fields of one metrics JSON: CI_KEYS, COCO_KEYS and `evaluation` (SPEED_KEYS and
+    STREAM_KEYS come from the speed and stream files). Raises ValueError naming `path` and the field for a malformed `coco`,
     `bootstrap` or convention."""
     out: dict[str, Any] = {}
     coco = data.get("coco")
@@ -131,7 +135,7 @@ def from_results_row(row: Mapping[str, Any], where: str) -> dict[str, Any]:
         low = _percent_or_none(row.get(f"{key}_ci_low"), f"{where}: {key}_ci_low")
         high = _percent_or_none(row.get(f"{key}_ci_high"), f"{where}: {key}_ci_high")
         out[f"{key}_ci_low"], out[f"{key}_ci_high"] = _interval(low, high, f"{where}: {key}_ci_low/high")
-    for key in SPEED_KEYS:
+    for key in SPEED_KEYS + STREAM_KEYS:
         out[key] = _rate(row.get(key), f"{where}: {key}")
     out["evaluation"] = {
         "ap_convention": _choice(row.get("ap_convention"), AP_CONVENTIONS, f"{where}: ap_convention"),

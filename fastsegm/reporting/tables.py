@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from fastsegm.reporting.cells import Cell, ResultSet, Stat, nearest_point, stream_point
+from fastsegm.reporting.cells import STREAM_VARIANT, Cell, ResultSet, Stat, nearest_point, stream_point, stream_time
 from fastsegm.reporting.collect import METRIC_KEYS
 from fastsegm.reporting.durations import format_hms
 from fastsegm.reporting.intervals import interval_of
@@ -155,34 +155,55 @@ STREAM_COLUMNS = ["Method", "Source", "Point", "Trials", "Time after acquisition
 def _stream_row(label: str, source: str, cell: Cell | None) -> list[str]:
     if cell is None:
         return [label, source, *(["—"] * 5)]
-    if cell.config.get("budget_s") is not None:
-        point = f"budget {cell.config['budget_s']:g} s"
+    if cell.config.get("variant") == STREAM_VARIANT:
+        rate = cell.stat("stream_rate_fps").mean
+        point = f"stream at {'max' if rate is None else f'{rate:g}'} FPS, n_B = {cell.config.get('n_B')}"
+        time = cell.stat("last_frame_to_model_s")
+    elif cell.config.get("budget_s") is not None:
+        point, time = f"budget {cell.config['budget_s']:g} s", cell.stat("after_acquisition_s")
     else:
         point = f"n_B = {cell.config.get('n_B')}" if cell.config.get("n_B") is not None else "—"
-    return [label, source, point, cell.trials_label(), format_stat(cell.stat("after_acquisition_s"), 1),
+        time = cell.stat("after_acquisition_s")
+    return [label, source, point, cell.trials_label(), format_stat(time, 1),
             format_metric(cell, "mAP50_segm"), format_metric(cell, "mAP70_segm")]
+
+
+def _stream_note(label: str, cell: Cell | None) -> str | None:
+    """What the stream run measured: its extraction's frames per second against the rate."""
+    if cell is None or cell.config.get("variant") != STREAM_VARIANT:
+        return None
+    rate, fps, kept = (cell.stat(k) for k in ("stream_rate_fps", "stream_extraction_fps", "stream_kept_up"))
+    keeping = ("kept up with the rate in every trial" if kept.mean == 1.0 else
+               f"**fell behind the rate** in {round((1 - kept.mean) * kept.n)} of {kept.n} trials"
+               if kept.mean is not None else "")
+    return (f"{label} trained from a stream (`fastsegm stream`, docs/robot.md#stream-based-training): frames at "
+            f"{'their read speed' if rate.mean is None else f'{rate.mean:g} FPS'}, features extracted while they "
+            f"arrive at {format_stat(fps, 1)} FPS; extraction {keeping}. Its time is the wall time from the last "
+            "frame to a ready model (median over trials for the comparison).")
 
 
 def stream_table(dataset: str, measured: ResultSet, paper: ResultSet, published: Mapping[str, Any],
                  methods: MethodTable, n_B: int = 2) -> Table:
-    """The stream setting (Sec. VII): Ours at n_B and each baseline at its budget nearest in time.
+    """The stream setting (Sec. VII): Ours in the stream (its stream run, else its n_B point) and
+    each baseline at its budget nearest in time.
 
     Measured rows are the methods file's baselines; the paper's, their roles.
     """
     real = paper_dataset(published, dataset)
     ours = methods.method_for(MAIN_ROLE)
     baselines = [m.name for m in methods.methods if m.kind == "baseline"]
-    rows, records, points = [], [], []
+    rows, records, points, streamed = [], [], [], None
     for source, results, ds, lookup in (("this run", measured, dataset, lambda n: n),
                                         ("paper", paper, real, methods.role_of)):
         if ds is None:
             continue
         point = stream_point(results, ds, lookup(ours), n_B)
         points.append(point)
+        streamed = streamed or (point if source == "this run" else None)
         rows.append(_stream_row(methods.label(ours), source, point))
         records.append({**_record(f"stream_{dataset}", ds, lookup(ours), methods.label(ours), source, point),
                         "point": rows[-1][2]})
-        t = point.stat("after_acquisition_s").mean if point is not None else None
+        t = stream_time(point) if point is not None else None
         for baseline in baselines:
             near = nearest_point(results.curves.get(ds, {}).get(lookup(baseline), []), t, "mAP50_segm") \
                 if t is not None else None
@@ -192,6 +213,9 @@ def stream_table(dataset: str, measured: ResultSet, paper: ResultSet, published:
                                       near), "point": rows[-1][2]})
     notes = [STD_NOTE, f"{methods.label(ours)} at n_B = {n_B}; each baseline at the time budget whose time "
              "after acquisition is nearest it (extraction and stored-feature passes are absorbed in the acquisition)."]
+    stream_note = _stream_note(methods.label(ours), streamed)
+    if stream_note:
+        notes.append(stream_note)
     if _has_interval(points):
         notes.append(CI_NOTE)
     if real is not None:

@@ -26,7 +26,7 @@ import csv
 import io
 import os
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 from fastsegm.atomic import write_text
 from fastsegm.evaluation.prediction_speed import identity, read_speed
@@ -36,13 +36,14 @@ from fastsegm.reporting.collect import (METRIC_KEYS, Collected, checked_percent,
 from fastsegm.reporting.per_class import PER_CLASS_COLUMNS, read_per_class_csv, rows_of_metrics
 from fastsegm.reporting.runs import check_unique_timing_rows, join_runs
 from fastsegm.reporting.scoring import (CI_KEYS, COCO_KEYS, EVALUATION_FIELDS, EXTRA_KEYS, SPEED_KEYS,
-                                        from_results_row)
+                                        STREAM_KEYS, from_results_row)
 from fastsegm.timing import write_timing_csv
 
 COCO_COLUMNS = COCO_KEYS
 COUNT_COLUMNS = ("num_images", "num_gt", "num_detections")
 RESULT_COLUMNS = (RunMeta.FIELDS + ("model",) + METRIC_KEYS + CI_KEYS + COCO_COLUMNS + COUNT_COLUMNS
-                  + EVALUATION_FIELDS + ("train_time_s", "after_acquisition_s") + SPEED_KEYS + ("metrics_file",))
+                  + EVALUATION_FIELDS + ("train_time_s", "after_acquisition_s") + SPEED_KEYS + STREAM_KEYS
+                  + ("metrics_file",))
 #: Columns results.csv may lack: added to RunMeta after the first tables (read as null).
 OPTIONAL_COLUMNS = ("head",)
 
@@ -71,13 +72,15 @@ def _read_metrics(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
 def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[str | os.PathLike],
              results_csv: str | os.PathLike, timings_csv: str | os.PathLike,
              per_class_csv: str | os.PathLike | None = None,
-             speed_files: Sequence[str | os.PathLike] = ()) -> dict[str, int]:
+             speed_files: Sequence[str | os.PathLike] = (),
+             stream_files: Sequence[str | os.PathLike] = ()) -> dict[str, int]:
     """Write results.csv, per_class.csv (default: beside results.csv) and timings.csv, atomically.
 
     Every input is read and checked before anything is written, and the metrics are joined with the
     timings once (so an ambiguous timing row fails here, not in the report). speed_files: the
     prediction speed files (`fastsegm.evaluation.prediction_speed`), each joined to the metrics
-    file of the same meta and model (`predict_fps`; empty for a model without one). Returns the
+    file of the same meta and model (`predict_fps`; empty for a model without one). stream_files:
+    the stream.json of stream runs (`fastsegm stream`), joined the same way (STREAM_KEYS). Returns the
     row counts. Raises FileNotFoundError for a missing input, ValueError naming the file (and
     line) for a file that is not a metrics file / timing CSV / speed file, a bad value, two
     metrics files of one run, a timing phase given twice, or a speed file that no metrics file
@@ -95,6 +98,7 @@ def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[
         records.append((record, keys, extra))
         per_class += rows_of_metrics(data, path, keys)
     speeds = [(Path(name), read_speed(name)) for name in speed_files]
+    streams = [(Path(name), read_stream_file(name)) for name in stream_files]
     timings = []
     for name in timing_files:
         path = Path(name)
@@ -106,7 +110,8 @@ def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[
         timings += rows
     check_unique_timing_rows(timings)
     runs = join_runs([r for r, _, _ in records], timings)
-    _join_speeds(records, speeds)
+    _join_files(records, speeds, "speed file", lambda speed: {"predict_fps": float(speed["fps"])})
+    _join_files(records, streams, "stream file", stream_values)
     results = [{**keys, **{k: record[k] for k in METRIC_KEYS}, **extra,
                 "train_time_s": run.train_time_s, "after_acquisition_s": run.after_acquisition_s}
                for (record, keys, extra), run in zip(records, runs)]
@@ -117,19 +122,48 @@ def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[
     return {"results": len(results), "per_class": len(per_class), "timings": len(timings)}
 
 
-def _join_speeds(records: list[tuple[dict, dict, dict]], speeds: list[tuple[Path, dict[str, Any]]]) -> None:
-    """Set `predict_fps` of each metrics record from the speed file of the same meta and model."""
+def _join_files(records: list[tuple[dict, dict, dict]], files: list[tuple[Path, dict[str, Any]]], what: str,
+                values: Any) -> None:
+    """Set `values(data)` in the record of each file's metrics: the metrics file of the same meta
+    and model stem (the file's "meta" and "model"). Raises ValueError naming the file when no
+    metrics file, or more than one, matches it, or a second file of its kind matches one."""
     by_identity: dict[str, list[dict[str, Any]]] = {}
     for record, keys, extra in records:
         by_identity.setdefault(identity(record["meta"], keys["model"]), []).append(extra)
-    for path, speed in speeds:
-        matches = by_identity.get(identity(typed_meta(speed["meta"], str(path)), speed["model"]), [])
+    joined: set[int] = set()
+    for path, data in files:
+        matches = by_identity.get(identity(typed_meta(data["meta"], str(path)), data["model"]), [])
         if len(matches) != 1:
             raise ValueError(f"{path}: {len(matches)} metrics files of the same meta and model "
-                             f"({speed['model']}); expected one (give the metrics of every predicted model)")
-        if matches[0].get("predict_fps") is not None:
-            raise ValueError(f"{path}: a second speed file for {matches[0]['metrics_file']}")
-        matches[0]["predict_fps"] = float(speed["fps"])
+                             f"({data['model']}); expected one (give the metrics of every model the {what}s name)")
+        if id(matches[0]) in joined:
+            raise ValueError(f"{path}: a second {what} for {matches[0]['metrics_file']}")
+        joined.add(id(matches[0]))
+        matches[0].update(values(data))
+
+
+def read_stream_file(path: str | os.PathLike) -> dict[str, Any]:
+    """A stream.json of `fastsegm stream`, checked for what tabulate joins (torch-free). Raises
+    FileNotFoundError / ValueError naming the file."""
+    from fastsegm.data.json_files import read_json
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"stream file {path} does not exist (written by `fastsegm stream`)")
+    data = read_json(path, "stream file")
+    needed = ("rate_fps", "extraction_fps", "keeps_up", "last_frame_to_model_s")
+    if not isinstance(data, dict) or any(key not in data for key in needed):
+        raise ValueError(f"{path}: not a stream file (a JSON object with {', '.join(needed)}, as "
+                         "`fastsegm stream` writes)")
+    if not isinstance(data.get("meta"), dict) or not isinstance(data.get("model"), str):
+        raise ValueError(f"{path}: the stream file does not say whose it is (meta object and model stem)")
+    return data
+
+
+def stream_values(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The STREAM_KEYS of a stream file's record."""
+    return dict(zip(STREAM_KEYS, (data["rate_fps"], data["extraction_fps"], 1.0 if data["keeps_up"] else 0.0,
+                                  data["last_frame_to_model_s"])))
 
 
 def read_results_csv(path: str | os.PathLike) -> list[dict[str, Any]]:

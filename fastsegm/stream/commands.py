@@ -43,6 +43,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_n_b(parser, "the Minibootstrap's n_B (default: the config's benchmark_n_B)", sweep=False)
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--run", help="the scale name recorded (micro, tiny, paper)")
+    parser.add_argument("--method", default="ours_stream",
+                        help="the method's name in the model's meta and timing rows (default ours_stream)")
+    parser.add_argument("--variant", help="the variant recorded in the meta (the workflow: stream)")
+    parser.add_argument("--head", help="the head recorded in the meta (the stream fits FALKON: falkon)")
     parser.set_defaults(func=run_stream_command)
 
 
@@ -54,7 +58,8 @@ def run_stream_command(args: argparse.Namespace) -> int:
     configure_torch(args.threads, args.seed)
     summary = run_stream(args.model, args.dataset, args.root, args.train_split, args.config or None, args.seed,
                          args.out, rate=args.rate, n_B=args.n_b, queue_size=args.queue, trial=args.trial,
-                         run=args.run, device=args.device, progress=wanted(args))
+                         run=args.run, device=args.device, progress=wanted(args), method=args.method,
+                         variant=args.variant, head=args.head)
     behind = (f"fell behind from frame {summary['behind_from']}" if summary["fell_behind"]
               else "kept up")
     print(f"{summary['frames']} frames at {summary['rate_fps'] or 'max'} FPS: extraction "

@@ -2,10 +2,12 @@
 the stream's measurements written (what `fastsegm stream` does; docs/robot.md#stream-based-training).
 
 Outputs in OUT: `model_stream.pt` (a "kernel_heads" model file for `fastsegm predict`),
-`models.json` (method `ours_stream`), and `stream.json`: the `StreamReport` (rate, frames,
+`models.json` (method `ours_stream` unless the workflow names the run), `timing.csv` (the timed
+phases, as `fastsegm train` writes them) and `stream.json`: the `StreamReport` (rate, frames,
 extraction per frame and its frames per second, whether and from which frame extraction fell
 behind, the backlog, the time from the last frame to features and to a ready model, the phases)
-with the run's identity.
+with the run's identity (`meta`, the model's `RunMeta`, and `model`, its file stem: what
+`fastsegm tabulate --streams` joins it to the model's metrics by).
 """
 
 from __future__ import annotations
@@ -16,15 +18,19 @@ from typing import Any
 
 MODEL_NAME = "model_stream.pt"
 REPORT_NAME = "stream.json"
+TIMING_NAME = "timing.csv"
 METHOD = "ours_stream"
 
 
 def run_stream(pretrained_path: str | os.PathLike, dataset: str, root: str | os.PathLike,
                train_split: str | os.PathLike, config: Any, seed: int, out_dir: str | os.PathLike, *,
                rate: float | None, n_B: int | None = None, queue_size: int = 4, trial: int = 0,
-               run: str | None = None, device: Any = None, progress: bool = True) -> dict[str, Any]:
+               run: str | None = None, device: Any = None, progress: bool = True, method: str = METHOD,
+               variant: str | None = None, head: str | None = None) -> dict[str, Any]:
     """Stream `train_split`'s frames at `rate` (None: as fast as they are read), train Ours, write
-    OUT/model_stream.pt, OUT/models.json and OUT/stream.json; returns what stream.json holds.
+    OUT/model_stream.pt, OUT/models.json, OUT/timing.csv and OUT/stream.json; returns what
+    stream.json holds. method / variant / head: the run's identity in the model's meta and timing
+    rows (the workflow runs it as variant "stream" of its Ours method).
     Raises FileNotFoundError / ValueError naming the bad file or setting."""
     import torch
 
@@ -36,6 +42,7 @@ def run_stream(pretrained_path: str | os.PathLike, dataset: str, root: str | os.
     from fastsegm.protocols.train import sha256_file
     from fastsegm.provenance import RunMeta
     from fastsegm.stream.training import stream_metadata, stream_settings, stream_train
+    from fastsegm.timing import PhaseTimer, write_timing_csv
 
     manifest = load_manifest(dataset)
     for path, what in ((pretrained_path, "pre-trained model file"), (train_split, "training split file")):
@@ -50,18 +57,20 @@ def run_stream(pretrained_path: str | os.PathLike, dataset: str, root: str | os.
     model, taps, metadata = load_pretrained(pretrained_path)
     model.to(device)
     frames = open_split(manifest, root, train_split, train=True, progress=progress)
+    timer = PhaseTimer(device)
     modules, report = stream_train(model, taps, frames, settings, rate=rate, classes=sorted(manifest.classes),
-                                   queue_size=queue_size, device=device)
+                                   queue_size=queue_size, device=device, timer=timer)
     pretrained = {"path": str(pretrained_path), "sha256": sha256_file(pretrained_path),
                   "preset": metadata.get("preset")}
-    meta = RunMeta(run=run, dataset=manifest.name, method=METHOD, head=None, variant=None, trial=trial, seed=seed,
-                   n_B=settings.n_B, shuffle=settings.shuffle)
+    meta = RunMeta(run=run, dataset=manifest.name, method=method, head=head, variant=variant, trial=trial,
+                   seed=seed, n_B=settings.n_B, shuffle=settings.shuffle)
     model_file = out_dir / MODEL_NAME
     modules.save(model_file, stream_metadata(settings, report, sorted(modules.detection.classifiers), pretrained,
                                              meta.to_dict()))
     summary = {"run": run, "dataset": manifest.name, "trial": trial, "seed": seed, "n_B": settings.n_B,
                "split": str(train_split), "device": str(device), "torch_threads": torch.get_num_threads(),
-               **report.to_dict()}
+               **report.to_dict(), "meta": meta.to_dict(), "model": model_file.stem}
+    write_timing_csv(out_dir / TIMING_NAME, timer.rows(meta, str(device)))
     write_json(out_dir / REPORT_NAME, summary)
     write_models_index(out_dir, [model_entry(out_dir, model_file, MODEL_KIND, meta)])
     return summary

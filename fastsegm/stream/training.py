@@ -42,15 +42,17 @@ def stream_settings(config: Any, dataset: str, seed: int, n_B: int | None = None
 
 def stream_train(model: Any, taps: Any, frames: Sequence[Any], settings: StreamSettings, *, rate: float | None,
                  classes: Sequence[int] | None = None, queue_size: int = 4, device: Any = None,
-                 ) -> tuple[Any, StreamReport]:
+                 timer: PhaseTimer | None = None) -> tuple[Any, StreamReport]:
     """Learn protocol Ours from `frames` delivered at `rate` frames per second.
 
-    Returns (the fitted `OnlineModules`, the `StreamReport` with last_frame_to_model_s and the
-    phases set). Raises ValueError for an empty stream or a frame of an unknown class (named).
+    timer: the PhaseTimer to time the phases with (default a new one; pass one to get its timing
+    rows, CPU times included). Returns (the fitted `OnlineModules`, the `StreamReport` with
+    last_frame_to_model_s and the phases set). Raises ValueError for an empty stream or a frame of
+    an unknown class (named).
     """
     from fastsegm.heads import fit_online_modules
 
-    timer = PhaseTimer(device)
+    timer = timer if timer is not None else PhaseTimer(device)
     tensors, report, last_arrival = extract_stream(
         model, taps, frames, rate=rate, n_B=settings.n_B, BS=settings.BS, seed=settings.seed,
         extraction=dict(settings.extraction), classes=classes, queue_size=queue_size, timer=timer)

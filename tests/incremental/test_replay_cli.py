@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from fastsegm.cli import main
+from fastsegm.incremental.false_positives import COUNTS, read_false_positive_csv
 from fastsegm.incremental.replay import (INCREMENTAL_COLUMNS, final_gap, read_incremental_csv,
                                          stream_steps)
 
@@ -49,6 +50,15 @@ def test_the_replay_writes_one_row_per_object_and_resumes(micro_ho3d, tmp_path):
         assert all(row[key] is not None and 0 <= row[key] <= 100
                    for key in ("mAP50_bbox", "mAP50_segm", "mAP70_bbox", "mAP70_segm"))
     assert final_gap(rows, {"mAP50_segm": rows[-1]["mAP50_segm"]}) == 0.0
+    # One false-positive row per update after the first, each counted by the process that taught it
+    # (the resumed run kept the first run's row of step 1).
+    false = read_false_positive_csv(out / "false_positives.csv")
+    assert [r["step"] for r in false] == list(range(1, len(rows)))
+    for r, row in zip(false, rows[1:]):
+        assert r["new_classes"] == row["new_classes"] and r["images"] >= 1
+        assert r["old_classes"] == sorted(set(row["classes"]) - set(row["new_classes"]))
+        assert all(isinstance(r[key], int) and r[key] >= 0 for key in COUNTS)
+        assert r["objects"] >= r["images"] and r["mislabelled_before"] <= r["objects"]
     # The final model is an ordinary kernel_heads file: `fastsegm predict` scores it.
     predictions = tmp_path / "predictions.json"
     assert main(["-q", "predict", "--model", str(out / "model_incremental.pt"), "--dataset", "synth_ho3d",

@@ -44,18 +44,28 @@ methods:
   # time); no claim uses it, only the trade-off curves: one trial.
   store_features: {baseline: store_features, label: Mask R-CNN (store features), color: "#17becf", trials: 1}
 
-# Ablations: the 1-epoch / stream-order shuffling ablation, the random-init control, and Ours
-# taught object by object (claim 7).
+# Ablations: the 1-epoch / stream-order shuffling ablation, the random-init control, Ours taught
+# object by object (claim 7 and the false positives of Sec. VIII), Ours trained from a stream (the
+# stream table and claim 5) and Ours trained on masks made from depth (synth_ho3d only: the set
+# with depth frames).
 variants:
   no_shuffle: [ours, full, output_layers]
   random_init: [ours]
   incremental: [ours]
+  stream: [ours]
+  depth_masks: [ours]
+
+# The stream variant: the training frames at 10 per second, twice what the paper's robot sees
+# (3) but the same share of the extraction's speed (about 20 frames per second on one core here
+# against the paper's 14.7 on a GPU: the stream takes 20 s, not 67 s, of a core's time per trial).
+stream: {rate_fps: 10, n_B: 2}
 
 # Three trials of everything the tables and claims use; the budget curves and the control, which
 # no claim decides on, run one, and so does the incremental replay: it scores the model after
-# every object (about two minutes a trial on synth_ycbv), so claim 7 is decided on n = 1.
+# every object (about two minutes a trial on synth_ycbv), so claim 7 is decided on n = 1. The
+# depth-mask variant decides no claim: one trial.
 trials: 3
-variant_trials: {budgets: 1, random_init: 1, incremental: 1}
+variant_trials: {budgets: 1, random_init: 1, incremental: 1, depth_masks: 1}
 
 # The kernel-head methods' n_B sweep (the trade-off curves) and the n_B of the tables.
 n_B: [2, 5, 10]

@@ -33,9 +33,15 @@ variants:
   no_shuffle: [ours, full]
   random_init: [ours]
   incremental: [ours]
+  stream: [ours]
+  # Runs where a target has depth frames (synth_ho3d); the micro run's synth_ycbv has none, so
+  # tests/workflow checks its jobs with a dry run of a synth_ho3d micro config.
+  depth_masks: [ours]
+# Frames as fast as they are read: the micro stream measures, it does not wait.
+stream: {rate_fps: null, n_B: 2}
 
 trials: 1
-variant_trials: {budgets: 1, random_init: 1, no_shuffle: 1, incremental: 1}
+variant_trials: {budgets: 1, random_init: 1, no_shuffle: 1, incremental: 1, stream: 1, depth_masks: 1}
 n_B: [2, 3]
 benchmark_n_B: 3
 budgets_s: [0.5, 1]

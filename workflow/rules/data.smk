@@ -63,3 +63,26 @@ rule export_test_gt:
     shell:
         "fastsegm export-gt --dataset {wildcards.dataset} --root {params.root} --split {input.split}"
         " --out {output} > {log} 2>&1"
+
+
+# Ground truth from depth (the depth_masks variant): a copy of an HO-3D-layout dataset whose masks
+# are the closest depth blob of each frame, kept when coherent with its neighbours. Its
+# depth_masks.json (inside the folder) says how many frames were kept and their IoU with the
+# true masks; the report prints it beside the variant's accuracy.
+rule derive_depth_masks:
+    input:
+        synth_marker,
+    output:
+        directory(f"{R}/data/depth_masks/{{dataset}}"),
+    params:
+        root=dataset_root,
+    log:
+        f"{R}/logs/derive_depth_masks/{{dataset}}.log",
+    benchmark:
+        f"{R}/benchmarks/derive_depth_masks/{{dataset}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=minutes(2000, 8000),
+        runtime=minutes(10, 240),
+    shell:
+        "fastsegm depth-masks --dataset {wildcards.dataset} --root {params.root} --out {output} > {log} 2>&1"

@@ -4,7 +4,7 @@
 #                         each model's test images per second beside its predictions
 #   evaluate_predictions  every prediction of one training folder against the test ground truth
 #                         (no torch)
-#   tabulate_results      every metrics file, timing CSV and speed file -> results.csv, timings.csv,
+#   tabulate_results      every metrics file, timing CSV, speed and stream file -> results.csv, timings.csv,
 #                         per_class.csv
 
 # Prediction runs once per (dataset, method) for all its variants and trials (Plan.prediction_groups).
@@ -74,6 +74,7 @@ rule tabulate_results:
         metrics=PLAN.metrics_files(),
         timings=PLAN.timing_files(),
         speeds=PLAN.speed_files(),
+        streams=PLAN.stream_files(),
     output:
         results=PLAN.results_csv,
         timings=PLAN.timings_csv,
@@ -88,5 +89,6 @@ rule tabulate_results:
         runtime=10,
     shell:
         "fastsegm tabulate --metrics {input.metrics} --timings {input.timings} --speeds {input.speeds}"
+        " --streams {input.streams}"
         " --results-csv {output.results} --timings-csv {output.timings} --per-class-csv {output.per_class}"
         " > {log} 2>&1"

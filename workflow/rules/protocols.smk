@@ -68,20 +68,23 @@ def train_options(run):
     n_B = PLAN.benchmark_n_B(run.dataset, run.method)
     if run.variant == "no_shuffle":
         return f"--no-stage2-shuffle --variant no_shuffle --n-b {n_B}"
-    if run.variant == "random_init":
-        return f"--variant random_init --n-b {n_B}"
+    if run.variant in ("random_init", "depth_masks"):
+        return f"--variant {run.variant} --n-b {n_B}"
     return ""
 
 
 # One rule per (dataset, method, variant): its model files are named in its output, so deleting
 # one re-runs exactly this training and what reads it.
+# The depth_masks variant trains on the dataset's depth-mask copy (the same split lines) and is
+# predicted and scored on the dataset itself, against the true masks.
 for _group in PLAN.training_groups():
     _run = _group[0]
-    if _run.kind != "protocol" or _run.variant == "incremental":
+    if _run.kind != "protocol" or _run.variant in ("incremental", "stream"):
         continue
     _entry = PLAN.methods[_run.method]
     _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
     _tag = f"{_run.dataset}_{_run.method}_{_run.variant}"
+    _depth = _run.variant == "depth_masks"
 
     rule:
         name:
@@ -91,6 +94,7 @@ for _group in PLAN.training_groups():
             train=split_file(_run.dataset, "train"),
             settings=PLAN.settings_file(_run.dataset, _run.method),
             tuned=tuned_config(_run.dataset, _run.method),
+            depth=[PLAN.depth_root(_run.dataset)] if _depth else [],
         output:
             models=[f"{_folder}/models/{stem}.pt" for stem in _run.models],
             index=f"{_folder}/models/models.json",
@@ -101,7 +105,7 @@ for _group in PLAN.training_groups():
             method=_run.method,
             head=PLAN.head(_run.method),
             dataset=_run.dataset,
-            root=PLAN.dataset_root(_run.dataset),
+            root=PLAN.depth_root(_run.dataset) if _depth else PLAN.dataset_root(_run.dataset),
             configs=lambda wildcards, input: " ".join(f"--config {c}" for c in [input.settings, *input.tuned]),
             seed=lambda wildcards: PLAN.seed(int(wildcards.trial)),
             options=train_options(_run),
@@ -147,6 +151,7 @@ for _group in PLAN.training_groups():
             index=f"{_folder}/models/models.json",
             timing=f"{_folder}/models/timing.csv",
             steps=f"{_folder}/models/incremental.csv",
+            false_positives=f"{_folder}/models/false_positives.csv",
             state=temp(directory(f"{_folder}/state")),
         params:
             method=_run.method,
@@ -171,4 +176,57 @@ for _group in PLAN.training_groups():
             " --model {input.model} --dataset {params.dataset} --root {params.root} --train-split {input.train}"
             " --test-split {input.test} {params.configs} --n-b {params.n_B} --trial {wildcards.trial}"
             " --seed {params.seed} --run " + RUN + " --out {params.out} --state {output.state}"
+            " --threads {threads} " + DEVICE + " > {log} 2>&1"
+
+
+# The stream variant: the training split delivered at `stream.rate_fps` (`fastsegm stream`), the
+# features extracted while the frames arrive, the modules fitted when the stream ends; stream.json
+# holds the time from the last frame to a ready model (the stream table and claim 5), and the
+# model is predicted and scored like every other.
+for _group in PLAN.training_groups():
+    _run = _group[0]
+    if _run.variant != "stream":
+        continue
+    _folder = PLAN.folder(_run.dataset, _run.method, _run.variant, "{trial}")
+    _tag = f"{_run.dataset}_{_run.method}_{_run.variant}"
+    _stream = SETTINGS["stream"]
+
+    rule:
+        name:
+            f"train_from_stream_{_tag}"
+        input:
+            model=PLAN.feature_model,
+            train=split_file(_run.dataset, "train"),
+            settings=PLAN.settings_file(_run.dataset, _run.method),
+            tuned=tuned_config(_run.dataset, _run.method),
+        output:
+            models=[f"{_folder}/models/{stem}.pt" for stem in _run.models],
+            index=f"{_folder}/models/models.json",
+            timing=f"{_folder}/models/timing.csv",
+            report=f"{_folder}/models/stream.json",
+        params:
+            method=_run.method,
+            head=PLAN.head(_run.method),
+            dataset=_run.dataset,
+            root=PLAN.dataset_root(_run.dataset),
+            configs=lambda wildcards, input: " ".join(f"--config {c}" for c in [input.settings, *input.tuned]),
+            seed=lambda wildcards: PLAN.seed(int(wildcards.trial)),
+            rate="max" if _stream["rate_fps"] is None else format_float_list([_stream["rate_fps"]]),
+            n_B=_stream["n_B"],
+            queue=_stream["queue"],
+            out=f"{_folder}/models",
+        log:
+            f"{R}/logs/train_from_stream/{_tag}_trial{{trial}}.log",
+        benchmark:
+            f"{R}/benchmarks/train_from_stream/{_tag}_trial{{trial}}.tsv"
+        threads: THREADS["train"]
+        resources:
+            mem_mb=minutes(4000, 64000),
+            runtime=minutes(20, 6 * 60),
+            gpu=GPU,
+        shell:
+            "fastsegm stream --method {params.method} --variant stream --head {params.head}"
+            " --model {input.model} --dataset {params.dataset} --root {params.root} --train-split {input.train}"
+            " {params.configs} --rate {params.rate} --queue {params.queue} --n-b {params.n_B}"
+            " --trial {wildcards.trial} --seed {params.seed} --run " + RUN + " --out {params.out}"
             " --threads {threads} " + DEVICE + " > {log} 2>&1"

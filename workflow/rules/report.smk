@@ -71,6 +71,8 @@ rule render_report:
         provenance=PLAN.provenance,
         tuning=PLAN.tuning_files(),
         incremental=PLAN.incremental_files(),
+        false_positives=PLAN.false_positive_files(),
+        depth=[PLAN.depth_root(d) for d in PLAN.depth_targets()],
         sheets=[PLAN.contact_sheet_file(d) for d in PLAN.targets] if SETTINGS["contact_sheet"] else [],
     output:
         report(f"{FIG}/report.md", caption="../report/report.rst", category="Report"),
@@ -91,6 +93,7 @@ rule render_report:
                category="Timings"),
     params:
         out=FIG,
+        depth=" ".join(PLAN.depth_summaries()),
     log:
         f"{R}/logs/render_report.log",
     benchmark:
@@ -102,5 +105,6 @@ rule render_report:
     shell:
         "fastsegm report --results-csv {input.results} --timings-csv {input.timings} --per-class-csv {input.per_class}"
         " --methods {input.methods} --provenance {input.provenance} --tuning {input.tuning}"
-        " --incremental {input.incremental} --contact-sheets {input.sheets}"
+        " --incremental {input.incremental} --false-positives {input.false_positives}"
+        " --depth-masks {params.depth} --contact-sheets {input.sheets}"
         " --out {params.out} > {log} 2>&1"

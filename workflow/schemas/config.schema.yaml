@@ -277,7 +277,43 @@ properties:
         default: []
         description: >-
           Methods of protocol ours also taught object by object (`fastsegm incremental`, Alg. 2 and 3),
-          scored after each object and, at the end, against the same method trained in one batch (claim 7).
+          scored after each object and, at the end, against the same method trained in one batch (claim 7);
+          after each object it also counts the old classes' false positives on the new one (Sec. VIII).
+      stream:
+        type: array
+        items: {type: string}
+        default: []
+        description: >-
+          Methods of protocol ours also trained from a stream (`fastsegm stream`, Sec. VII): the training
+          frames arrive at `stream.rate_fps`, features are extracted while they arrive, and the time from the
+          last frame to a ready model is measured (the stream table and claim 5 use it).
+      depth_masks:
+        type: array
+        items: {type: string}
+        default: []
+        description: >-
+          Kernel-head methods also trained on masks made from depth (`fastsegm depth-masks`: the closest
+          blob, kept when coherent with its neighbours), scored on the true test masks; only on datasets
+          with depth frames in HO-3D's layout.
+  stream:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: The stream variant's acquisition (docs/robot.md#stream-based-training).
+    properties:
+      rate_fps:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 3
+        description: "Frames per second of the stream (the paper's robot: 3); null - as fast as frames are read."
+      n_B:
+        $ref: "#/$defs/positive_int"
+        default: 2
+        description: The Minibootstrap batches of the stream's model (the paper's stream setting, Sec. VII, n_B = 2).
+      queue:
+        $ref: "#/$defs/positive_int"
+        default: 4
+        description: Frames the acquisition queue holds; a full queue is extraction falling behind.
   trials:
     $ref: "#/$defs/positive_int"
     default: 3
@@ -292,6 +328,8 @@ properties:
       no_shuffle: {$ref: "#/$defs/positive_int", description: "Trials of the no-shuffle ablation (default: trials)."}
       random_init: {$ref: "#/$defs/positive_int", description: "Trials of the random-init control (default: trials)."}
       incremental: {$ref: "#/$defs/positive_int", description: "Trials of the incremental replay (default: trials)."}
+      stream: {$ref: "#/$defs/positive_int", description: "Trials of the stream runs (default: trials)."}
+      depth_masks: {$ref: "#/$defs/positive_int", description: "Trials of the depth-mask variant (default: trials)."}
       budgets: {$ref: "#/$defs/positive_int", description: "Trials of the baselines' budget curves (default: trials)."}
   n_B:
     $ref: "#/$defs/n_B_list"
