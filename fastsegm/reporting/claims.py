@@ -250,8 +250,9 @@ def _stream(results: ResultSet, dataset: str, check: Mapping[str, Any], spec: Ma
         return CheckResult(desc, NOT_RUN, "no baseline has a trade-off point with timings "
                                           f"({', '.join(absent)})")
     loaded = f", loaded: {', '.join(point.loaded)}" if point.loaded else ""
-    when = "after the stream's last frame" if point.config.get("variant") == STREAM_VARIANT else "after acquisition"
-    numbers = (f"{check['cell']} n_B = {n_B} at a median {t:.1f} s {when}{loaded}: "
+    streamed = point.config.get("variant") == STREAM_VARIANT
+    when = "after the stream's last frame" if streamed else "after acquisition"
+    numbers = (f"{point.name if streamed else check['cell']} n_B = {n_B} at a median {t:.1f} s {when}{loaded}: "
                f"{_fmt(point.stat(key), key)} {op} " + "; ".join(parts))
     if absent:
         numbers += f" (undecided against {', '.join(absent)}: no trade-off point with timings)"

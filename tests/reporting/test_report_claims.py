@@ -99,6 +99,23 @@ def test_claim_5_compares_with_the_nearest_budget_both_ways():
     assert _claim(_stream_results(81.0), "5").status == FAILS
 
 
+def test_claim_5_uses_the_stream_run_and_its_time_from_the_last_frame():
+    results = _stream_results(50.0)
+    # The stream run (n_B = 2): 82 points, ready a median 390 s after its last frame: its nearest
+    # full point is the 400 s one (95), so the claim fails where the batch point's 20 s held.
+    streamed = cell("ours@stream", mAP50_segm=82.0, after_acquisition_s=5.0,
+                    last_frame_to_model_s=Stat(390.0, 1.0, 3, 390.0), config={"n_B": 2, "variant": "stream"})
+    results.cells["ycbv"]["ours@stream"] = streamed
+    claim = _claim(results, "5")
+    assert claim.status == FAILS
+    assert "ours@stream n_B = 2 at a median 390.0 s after the stream's last frame: 82.00" in claim.numbers
+    assert "full (budget 400 s, median 400.0 s)" in claim.numbers
+    # A stream run at another n_B is not the stream setting's point: the sweep's n_B = 2 decides.
+    results.cells["ycbv"]["ours@stream"] = cell("ours@stream", mAP50_segm=82.0, last_frame_to_model_s=390.0,
+                                                config={"n_B": 3, "variant": "stream"})
+    assert _claim(results, "5").status == HOLDS
+
+
 def test_claim_5_against_one_baseline_is_partial_never_holds():
     results = _stream_results(50.0)
     del results.curves["ycbv"]["output_layers"], results.curves["ycbv"]["store_features"]

@@ -201,3 +201,27 @@ def test_all_methods_table_prints_the_coco_crosscheck_and_every_table_the_interv
     assert len(tab1.columns) == 9 and "[76.50, 84.50]" in next(r[4] for r in tab1.rows if r[0] == "Ours")
     check_markdown(to_markdown(every))
     check_latex(to_latex(every))
+
+
+def test_the_stream_table_shows_the_stream_run_and_the_baseline_nearest_its_time(methods):
+    from fastsegm.reporting.cells import Stat
+    from reporting_fakes import cell, resultset
+
+    streamed = cell("ours@stream", dataset="synth_ycbv", mAP50_segm=70.0, last_frame_to_model_s=Stat(4.0, 0.5, 3, 4.0),
+                    stream_rate_fps=10.0, stream_extraction_fps=19.5, stream_kept_up=1.0,
+                    config={"n_B": 2, "variant": "stream"})
+    near = cell("full", dataset="synth_ycbv", mAP50_segm=30.0, after_acquisition_s=5.0, config={"budget_s": 5.0})
+    far = cell("full", dataset="synth_ycbv", mAP50_segm=60.0, after_acquisition_s=40.0, config={"budget_s": 40.0})
+    batch = cell("ours", dataset="synth_ycbv", mAP50_segm=69.0, after_acquisition_s=35.0, config={"n_B": 2})
+    results = resultset([streamed], {"full": [near, far], "ours": [batch]}, dataset="synth_ycbv")
+    table = stream_table("synth_ycbv", results, PAPER, PUBLISHED, methods)
+    ours, full = table.rows[0], next(r for r in table.rows if r[0] == "Mask R-CNN (full)")
+    assert ours[2] == "stream at 10 FPS, n_B = 2" and ours[4] == "4.0 ± 0.5 (n=3)"
+    assert full[2] == "budget 5 s"  # nearest the stream's 4 s, not the batch point's 35 s
+    assert any("frames at 10 FPS, features extracted while they arrive at 19.5" in n
+               and "kept up with the rate in every trial" in n for n in table.notes)
+    # Without a stream run, the n_B point of the batch sweep stands for the stream setting.
+    del results.cells["synth_ycbv"]["ours@stream"]
+    table = stream_table("synth_ycbv", results, PAPER, PUBLISHED, methods)
+    assert table.rows[0][2] == "n_B = 2" and table.rows[1][2] == "budget 40 s"
+    assert not any("features extracted while they arrive" in n for n in table.notes)

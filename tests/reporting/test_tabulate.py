@@ -64,6 +64,44 @@ def test_a_speed_file_of_no_tabulated_model_is_named(folder, tmp_path, capsys):
     assert not (tmp_path / "out").exists()   # checked before anything is written
 
 
+def _stream_file(folder, n_B, model, **changes):
+    data = {"rate_fps": 10.0, "frames": 5, "extraction_fps": 19.5, "keeps_up": True, "last_frame_to_model_s": 2.25,
+            "meta": META.replace(n_B=n_B).to_dict(), "model": model, **changes}
+    path = folder / "models" / f"stream_{model}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_a_stream_file_joins_its_model_and_a_bad_one_is_named(folder, tmp_path, capsys):
+    stream = _stream_file(folder, 2, "model_nB2")
+    out = tmp_path / "out"
+    assert main(_args(folder, out) + ["--streams", str(stream)]) == 0
+    _, rows = _csv(out / "results.csv")
+    first, second = rows
+    assert (first["stream_rate_fps"], first["stream_extraction_fps"], first["stream_kept_up"],
+            first["last_frame_to_model_s"]) == ("10.0", "19.5", "1.0", "2.25")
+    assert second["last_frame_to_model_s"] == "" and second["stream_kept_up"] == ""
+    record = read_results_csv(out / "results.csv")[0]
+    assert record["last_frame_to_model_s"] == 2.25 and record["stream_kept_up"] == 1.0
+    # One that fell behind, at the read speed (no rate): 0 and an empty rate.
+    _stream_file(folder, 2, "model_nB2", rate_fps=None, keeps_up=False)
+    assert main(_args(folder, out) + ["--streams", str(stream)]) == 0
+    first = _csv(out / "results.csv")[1][0]
+    assert first["stream_rate_fps"] == "" and first["stream_kept_up"] == "0.0"
+    capsys.readouterr()
+    orphan = _stream_file(folder, 9, "model_nB9")
+    assert main(_args(folder, tmp_path / "bad") + ["--streams", str(orphan)]) == 2
+    assert f"{orphan}: 0 metrics files of the same meta and model (model_nB9)" in capsys.readouterr().err
+    not_stream = folder / "models" / "other.json"
+    not_stream.write_text(json.dumps({"fps": 3}))
+    assert main(_args(folder, tmp_path / "bad") + ["--streams", str(not_stream)]) == 2
+    assert f"{not_stream}: not a stream file" in capsys.readouterr().err
+    assert main(_args(folder, tmp_path / "bad") + ["--streams", str(stream), str(stream)]) == 2
+    assert "a second stream file for" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()
+
+
 def _csv(path):
     with open(path, newline="") as handle:
         reader = csv.DictReader(handle)

@@ -86,15 +86,25 @@ def test_stream_cli_writes_model_and_report(micro_ho3d, tmp_path, capsys):
     code = main(["-q", "stream", "--dataset", "synth_ho3d", "--root", str(micro_ho3d["root"]), "--model",
                  str(micro_ho3d["pretrained"]), "--config", str(micro_ho3d["method_config"]), "--train-split",
                  str(micro_ho3d["splits"] / "train.txt"), "--seed", "0", "--n-b", "2", "--rate", "max",
-                 "--out", str(out)])
+                 "--out", str(out), "--method", "ours", "--variant", "stream", "--head", "falkon"])
     assert code == 0
     assert "last frame to model" in capsys.readouterr().out
+    from fastsegm.reporting.tidy import read_stream_file
     from fastsegm.stream.run import read_stream_report
+    from fastsegm.timing import read_timing_csv
 
     report = read_stream_report(out / "stream.json")
     assert report["frames"] == 12 and report["rate_fps"] is None and report["last_frame_to_model_s"] > 0
+    # Whose stream it is, as tabulate joins it: the model's meta and file stem.
+    meta = {"method": "ours", "variant": "stream", "head": "falkon", "n_B": 2, "seed": 0, "trial": 0}
+    assert {k: report["meta"][k] for k in meta} == meta and report["model"] == "model_stream"
+    assert read_stream_file(out / "stream.json")["model"] == "model_stream"
     index = json.loads((out / "models.json").read_text())
-    assert "ours_stream" in json.dumps(index)
+    assert index["models"][0]["meta"]["variant"] == "stream"
+    # Its timing rows are the stream's phases, the extraction during acquisition among them.
+    rows = read_timing_csv(out / "timing.csv")
+    assert {r["phase"] for r in rows} >= {"extraction", "stage2", "rpn", "detection", "segmentation"}
+    assert {r["variant"] for r in rows} == {"stream"} and all(r["threads"] for r in rows)
     # `fastsegm predict` reads the model like any trained one.
     code = main(["-q", "predict", "--model", str(out / "model_stream.pt"), "--dataset", "synth_ho3d", "--root",
                  str(micro_ho3d["root"]), "--split", str(micro_ho3d["splits"] / "test.txt"), "--out",

@@ -71,7 +71,7 @@ def test_deleting_one_model_reruns_only_what_reads_it_and_reproduces_its_metrics
     # variants and trials together), so every evaluation of the method does too, and the contact
     # sheet, which draws the first trial's predictions.
     evaluations = {f"evaluate_predictions_synth_ycbv_ours_{variant}": plan.trials_of(variant, "ours")
-                   for variant in plan.variants_of("ours")}
+                   for variant in plan.variants_of("ours", "synth_ycbv")}
     assert "ours" in plan.config["contact_sheet"]
     assert jobs == {"train_method_synth_ycbv_ours_base": 1, "predict_models_synth_ycbv_ours": 1,
                     **evaluations, "draw_contact_sheet_synth_ycbv": 1, "tabulate_results": 1,
@@ -105,3 +105,24 @@ def test_the_paper_config_dry_runs_and_names_a_missing_root(micro_run, tmp_path)
     done = snakemake(workdir, "-n", "--configfile", "workflow/config/paper.yaml", "--config",
                      f"ycbv_root={tmp_path / 'ycbv'}", f"ho3d_root={tmp_path / 'ho3d'}", f"coco_weights={weights}")
     assert "import_feature_model" in done.stdout and "render_report" in done.stdout
+    # The robot's setting runs at paper scale too; masks from depth on HO-3D only.
+    assert "train_from_stream_ho3d_ours_stream" in done.stdout and "derive_depth_masks" in done.stdout
+    assert "train_method_ho3d_ours_depth_masks" in done.stdout and "ycbv_ours_depth_masks" not in done.stdout
+
+
+def test_the_depth_mask_variant_trains_on_the_depth_copy_and_scores_on_the_true_masks(micro_run, tmp_path):
+    workdir, _, _ = micro_run
+    config = yaml.safe_load((workdir / MICRO).read_text())
+    config["target_datasets"] = ["synth_ho3d"]
+    (workdir / "ho3d.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    done = snakemake(workdir, "-n", "-p", "--configfile", "ho3d.yaml")
+    commands = done.stdout
+    assert "fastsegm depth-masks --dataset synth_ho3d --root results/micro/data/synth_ho3d" \
+           " --out results/micro/data/depth_masks/synth_ho3d" in commands
+    train = next(line for line in commands.splitlines() if "--variant depth_masks" in line)
+    assert "--root results/micro/data/depth_masks/synth_ho3d " in train
+    predict = next(line for line in commands.splitlines() if line.strip().startswith("fastsegm predict")
+                   and "ours/depth_masks" in line)
+    assert "--root results/micro/data/synth_ho3d " in predict
+    report = next(line for line in commands.splitlines() if line.strip().startswith("fastsegm report"))
+    assert "--depth-masks results/micro/data/depth_masks/synth_ho3d/depth_masks.json" in report

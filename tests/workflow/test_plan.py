@@ -96,6 +96,36 @@ def test_the_incremental_variant_teaches_ours_object_by_object():
     assert "incremental" in {run.variant for run in ours}
 
 
+def test_the_stream_variant_trains_ours_from_a_stream():
+    for bad, why in (({"oos": None}, "variants.stream: 'oos' is not of protocol ours"),
+                     ({"ours_ridge": None}, "variants.stream: 'ours_ridge' has head 'ridge'")):
+        with pytest.raises(PlanError, match=why):
+            Plan({**_config("default"), "variants": {"stream": list(bad)}})
+    plan = Plan({**_config("default"), "variants": {"stream": ["ours"]}, "stream": {"rate_fps": 5}})
+    assert plan.config["stream"] == {"rate_fps": 5, "n_B": 2, "queue": 4}  # defaults fill the rest
+    runs = [r for r in plan.training_runs if r.variant == "stream"]
+    assert {(r.dataset, r.trial) for r in runs} == {(d, t) for d in plan.targets for t in range(3)}
+    assert {r.models for r in runs} == {("model_stream",)}
+    assert plan.stream_files() == [f"{r.folder}/models/stream.json" for r in runs]
+    with pytest.raises(PlanError, match="stream.rate_fps"):
+        Plan({**_config("default"), "stream": {"rate_fps": 0}})
+
+
+def test_the_depth_mask_variant_runs_where_there_is_depth():
+    with pytest.raises(PlanError, match="variants.depth_masks: 'full' is a baseline"):
+        Plan({**_config("default"), "variants": {"depth_masks": ["full"]}})
+    plan = Plan({**_config("default"), "variants": {"depth_masks": ["ours", "oos"]}})
+    assert plan.has_depth("synth_ho3d") and not plan.has_depth("synth_ycbv")
+    runs = [r for r in plan.training_runs if r.variant == "depth_masks"]
+    assert {(r.dataset, r.method) for r in runs} == {("synth_ho3d", "ours"), ("synth_ho3d", "oos")}
+    assert {r.models for r in runs if r.method == "ours"} == {("model_nB10",)}
+    assert plan.variants_of("ours", "synth_ycbv") == ["base"]
+    assert plan.depth_targets() == ["synth_ho3d"]
+    assert plan.depth_summaries() == ["results/tiny/data/depth_masks/synth_ho3d/depth_masks.json"]
+    with pytest.raises(PlanError, match="no variant 'depth_masks' on synth_ycbv"):
+        plan.training_run("synth_ycbv", "ours", "depth_masks", 0)
+
+
 def test_a_tuned_head_other_than_falkon_needs_its_grid(tiny):
     assert tiny.tuning_grid("memory_bank") == {"top_k": [1, 10]}
     config = _config("default")
@@ -147,7 +177,7 @@ def test_one_prediction_job_per_dataset_and_method(tiny):
     # Every training folder is predicted by exactly one job.
     assert sorted(run.folder for g in groups for run in g) == sorted(run.folder for run in tiny.training_runs)
     ours = next(g for g in groups if (g[0].dataset, g[0].method) == ("synth_ycbv", "ours"))
-    assert {run.variant for run in ours} == {BASE_VARIANT, "no_shuffle", "random_init", "incremental"}
+    assert {run.variant for run in ours} == {BASE_VARIANT, "no_shuffle", "random_init", "incremental", "stream"}
 
 
 def test_settings_resolve_per_dataset_and_method(tiny):

@@ -31,6 +31,14 @@ methods:
 variants:
   no_shuffle: [ours, full, output_layers]
   random_init: [ours]
+  # The robot's setting (Sec. VII-VIII): Ours taught object by object (claim 7, the false
+  # positives), from a 3 FPS stream (the stream table, claim 5), and on masks made from depth
+  # (HO-3D only: YCB-Video's BOP layout is not read by `fastsegm depth-masks`).
+  incremental: [ours]
+  stream: [ours]
+  depth_masks: [ours]
+# The paper's stream: 3 frames per second, n_B = 2.
+stream: {rate_fps: 3, n_B: 2}
 
 # Three trials of every configuration, as the paper reports (mean +- std).
 trials: 3
