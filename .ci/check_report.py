@@ -5,7 +5,8 @@
 Checks paper_figures/{run}/: report.md and report.html, claims.csv with a decided status for every
 claim of every dataset, the figures of every dataset (trade-off, precision / recall, per-class AP,
 Train Time by phase: PNG, PDF and data CSV, each shown in report.md), the tables (each with at least
-one data row, and its LaTeX in booktabs style), the timing CSVs; and results/{run}/: the tidy
+one data row, and its LaTeX in booktabs style; the robot setting's among them where their variants
+ran), the timing CSVs; and results/{run}/: the tidy
 tables, with every configuration the claims use measured on the configured number of trials.
 Prints what is missing and exits 1.
 """
@@ -61,6 +62,12 @@ def problems(plan: Plan) -> list[str]:
             found.append(f"{tex}: lacks {', '.join(lacking)} (booktabs, caption above)")
         elif latex.index(r"\caption{") > latex.index(r"\begin{tabular}"):
             found.append(f"{tex}: the caption is under the table (IEEE T-RO puts it above)")
+    # The robot setting's tables: false positives where the incremental variant ran, the depth
+    # table where the depth-mask variant did; the stream table of every dataset.
+    robot = [f"false_positives_{d}" for d in plan.incremental_targets()]
+    robot += [f"depth_masks_{d}" for d in plan.depth_targets()] + [f"stream_{d}" for d in plan.targets]
+    found += [f"{figures / 'tables' / name}.csv: missing" for name in robot
+              if not (figures / "tables" / f"{name}.csv").is_file()]
     for folder, least in (("tables", 4 * len(plan.targets)), ("timings", 2)):
         tables = sorted((figures / folder).glob("*.csv"))
         if len(tables) < least:

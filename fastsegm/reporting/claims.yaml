@@ -15,8 +15,10 @@
 #   compare: left.value OP scale * right.value + offset   (offset: a number, "tol" or "-tol")
 #   within:  |left.value - right.value| <= tol
 #   highest: cell.value OP the largest value among `among`; "partial" while some of them have no data
-#   stream:  at the time after acquisition of `cell` run with n_B = `n_B`, cell.value OP the value of each
-#            baseline's trade-off point nearest in time; "partial" while a baseline has no timed point
+#   stream:  at the stream time of `cell` with n_B = `n_B` (its stream run's time from the last frame to a
+#            ready model, `cell@stream`; without one, its n_B point's time after acquisition), cell.value
+#            OP the value of each baseline's trade-off point nearest in time; "partial" while a baseline
+#            has no timed point
 #   for_each: repeat the check with {method} replaced by each name.
 #   interval: disjoint (compare / highest / stream checks of mAPs): the check that one mAP is higher (or
 #            lower) than another also needs their bootstrap 95 % intervals over test images not to overlap
