@@ -25,14 +25,12 @@ One row per update after the first goes to OUT/false_positives.csv.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import math
 import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from fastsegm.atomic import atomic_open
+from fastsegm.incremental.csv_files import class_list, read_rows, write_rows
 
 #: The models compared, in the order they are predicted.
 MODELS = ("before", "after", "after_no_retrain")
@@ -159,31 +157,12 @@ def count_mislabelled(outputs: Sequence[Mapping[str, Any]], samples: Sequence[An
     return wrong
 
 
-class NewClassView:
-    """The test images showing one of `new` classes, with the annotations of the `seen` classes
-    (an object not taught yet is background). Indexable `Sample`s."""
-
-    def __init__(self, dataset: Any, labels: Sequence[Sequence[int]], new: Sequence[int], seen: Sequence[int]) -> None:
-        self.dataset = dataset
-        self.seen = {int(c) for c in seen}
-        self.new = sorted(int(c) for c in new)
-        self.indices = [i for i, image_labels in enumerate(labels) if set(self.new) & {int(c) for c in image_labels}]
-
-    def __len__(self) -> int:
-        return len(self.indices)
-
-    def __getitem__(self, index: int) -> Any:
-        sample = self.dataset[self.indices[index]]
-        keep = [k for k, label in enumerate(sample.labels) if int(label) in self.seen]
-        return dataclasses.replace(sample, boxes=sample.boxes[keep], labels=sample.labels[keep],
-                                   masks=sample.masks[keep])
-
-
-def false_positive_counts(network: tuple[Any, Any], before: Any, after: Any, view: NewClassView,
+def false_positive_counts(network: tuple[Any, Any], before: Any, after: Any, view: Any,
                           old_classes: Sequence[int], device: Any, score_threshold: float = SCORE_THRESHOLD,
                           iou_threshold: float = IOU_THRESHOLD) -> dict[str, int]:
-    """COUNTS on `view` (untimed: evaluation), with "objects": the new classes' objects. The three
-    models share one trunk pass per image."""
+    """COUNTS on `view` (a `SeenClassView` of the test images showing the new classes, `shown`,
+    annotated with every class seen; untimed: evaluation), with "objects": the new classes'
+    objects. The three models share one trunk pass per image."""
     import torch
 
     from fastsegm.heads import OnlinePredictor
@@ -198,42 +177,26 @@ def false_positive_counts(network: tuple[Any, Any], before: Any, after: Any, vie
     with torch.inference_mode():
         for index in range(len(view)):
             sample = view[index]
-            objects += sum(int(c) in view.new for c in sample.labels)
+            objects += sum(int(c) in view.shown for c in sample.labels)
             image = sample.to_torchvision()[0].to(device)
             for name, outputs in zip(MODELS, shared.predict([image])):
                 counts[f"fp_{name}"] += count_false_positives(outputs, [sample], old_classes, score_threshold,
                                                               iou_threshold)
-                counts[f"mislabelled_{name}"] += count_mislabelled(outputs, [sample], view.new, old_classes,
+                counts[f"mislabelled_{name}"] += count_mislabelled(outputs, [sample], view.shown, old_classes,
                                                                    score_threshold, iou_threshold)
     return {"objects": objects, **counts}
 
 
-def _format(value: Any) -> Any:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return ""
-    if isinstance(value, (list, tuple)):
-        return ";".join(map(str, value))
-    return value
-
-
 def write_false_positive_csv(path: str | os.PathLike, rows: Sequence[Mapping[str, Any]]) -> None:
     """false_positives.csv, atomically (empty cells for counts that could not be made)."""
-    with atomic_open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=FALSE_POSITIVE_COLUMNS, extrasaction="raise")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({key: _format(row.get(key)) for key in FALSE_POSITIVE_COLUMNS})
+    write_rows(path, FALSE_POSITIVE_COLUMNS, rows)
 
 
 def read_false_positive_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
     """false_positives.csv back, typed (ints; None for an empty count; class lists). Raises
     ValueError naming the file (and line) for another header or a bad cell."""
     path = Path(path)
-    with open(path, newline="", encoding="utf-8") as handle:
-        reader = csv.DictReader(handle)
-        if tuple(reader.fieldnames or ()) != FALSE_POSITIVE_COLUMNS:
-            raise ValueError(f"{path}: false-positive CSV header {reader.fieldnames} != {list(FALSE_POSITIVE_COLUMNS)}")
-        raw = list(reader)
+    raw = read_rows(path, FALSE_POSITIVE_COLUMNS, "false-positive CSV")
     rows = []
     for line, row in enumerate(raw, 2):
         try:
@@ -241,7 +204,7 @@ def read_false_positive_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
             typed.update({key: int(row[key]) if row[key] != "" else None
                           for key in ("trial", "seed", "n_B", "step", "images", "objects", *COUNTS)})
             typed.update({key: float(row[key]) for key in ("score_threshold", "iou_threshold")})
-            typed.update({key: [int(c) for c in row[key].split(";") if c] for key in ("new_classes", "old_classes")})
+            typed.update({key: class_list(row[key]) for key in ("new_classes", "old_classes")})
         except ValueError as exc:
             raise ValueError(f"{path}, line {line}: {exc}") from None
         if any(typed[key] is not None and typed[key] < 0 for key in ("images", "objects", *COUNTS)):

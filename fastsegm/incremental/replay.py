@@ -15,17 +15,16 @@ before and after the update, with and without retraining them (`fastsegm.increme
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import logging
-import math
 import os
 import shutil
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from fastsegm.atomic import atomic_open
+from fastsegm.incremental.csv_files import class_list, read_rows, write_rows
 from fastsegm.incremental.false_positives import CSV_NAME as FP_CSV_NAME, write_false_positive_csv
+from fastsegm.incremental.views import SeenClassView, SequenceView
 
 log = logging.getLogger(__name__)
 
@@ -78,44 +77,6 @@ def stream_steps(labels: Sequence[Sequence[int]]) -> list[ReplayStep]:
     return steps
 
 
-class SequenceView:
-    """The images `indices` of a dataset, as one sequence (indexable `Sample`s) with their split
-    lines (`file_names`, read without decoding the images when the dataset is a SplitDataset)."""
-
-    def __init__(self, dataset: Any, indices: Sequence[int]) -> None:
-        self.dataset = dataset
-        self.indices = list(indices)
-        ids, lines = getattr(dataset, "image_ids", None), getattr(dataset, "lines", None)
-        self.file_names = None if ids is None or lines is None else [lines[ids[i] - 1] for i in self.indices]
-
-    def __len__(self) -> int:
-        return len(self.indices)
-
-    def __getitem__(self, index: int) -> Any:
-        return self.dataset[self.indices[index]]
-
-
-class SeenClassView:
-    """Test images showing a seen class, with the annotations of the seen classes only; shaped
-    like a SplitDataset for `gt_document` (manifest, split_file) and `predict_records`."""
-
-    def __init__(self, dataset: Any, labels: Sequence[Sequence[int]], seen: Sequence[int]) -> None:
-        self.dataset = dataset
-        self.seen = {int(c) for c in seen}
-        self.indices = [i for i, image_labels in enumerate(labels) if self.seen & {int(c) for c in image_labels}]
-        self.manifest = dataset.manifest
-        self.split_file = dataset.split_file
-
-    def __len__(self) -> int:
-        return len(self.indices)
-
-    def __getitem__(self, index: int) -> Any:
-        sample = self.dataset[self.indices[index]]
-        keep = [k for k, label in enumerate(sample.labels) if int(label) in self.seen]
-        return dataclasses.replace(sample, boxes=sample.boxes[keep], labels=sample.labels[keep],
-                                   masks=sample.masks[keep])
-
-
 def image_labels(dataset: Any, progress: bool = False) -> list[list[int]]:
     """Each image's class ids (one pass over the dataset)."""
     from fastsegm.progress import tqdm
@@ -140,32 +101,16 @@ def evaluate_seen(modules: Any, network: tuple[Any, Any], test: SeenClassView, d
     return {key: metrics[key] for key in METRICS}
 
 
-def _format(value: Any) -> Any:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return ""
-    if isinstance(value, (list, tuple)):
-        return ";".join(map(str, value))
-    return value
-
-
 def write_incremental_csv(path: str | os.PathLike, rows: Sequence[Mapping[str, Any]]) -> None:
     """incremental.csv, atomically (None / NaN cells empty, class lists ";"-separated)."""
-    with atomic_open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=INCREMENTAL_COLUMNS, extrasaction="raise")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({key: _format(row.get(key)) for key in INCREMENTAL_COLUMNS})
+    write_rows(path, INCREMENTAL_COLUMNS, rows)
 
 
 def read_incremental_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
     """incremental.csv back, typed: ints for counts, floats (None when empty) for mAPs and times,
     lists of ints for classes. Raises ValueError naming the file for another header."""
     path = Path(path)
-    with open(path, newline="", encoding="utf-8") as handle:
-        reader = csv.DictReader(handle)
-        if tuple(reader.fieldnames or ()) != INCREMENTAL_COLUMNS:
-            raise ValueError(f"{path}: incremental CSV header {reader.fieldnames} != {list(INCREMENTAL_COLUMNS)}")
-        raw = list(reader)
+    raw = read_rows(path, INCREMENTAL_COLUMNS, "incremental CSV")
     ints = ("trial", "seed", "n_B", "step", "num_classes", "images_seen", "sequence_images", "quota",
             "test_images")
     rows = []
@@ -175,7 +120,7 @@ def read_incremental_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
             typed.update({key: int(row[key]) if row[key] != "" else None for key in ints})
             typed.update({key: float(row[key]) if row[key] != "" else None
                           for key in (*METRICS, "update_s", "after_acquisition_s")})
-            typed.update({key: [int(c) for c in row[key].split(";") if c] for key in ("classes", "new_classes")})
+            typed.update({key: class_list(row[key]) for key in ("classes", "new_classes")})
         except ValueError as exc:
             raise ValueError(f"{path}, line {line}: {exc}") from None
         rows.append(typed)
@@ -334,12 +279,11 @@ def _false_positive_row(context: Mapping[str, Any], position: int, steps: Sequen
                         device: Any) -> dict[str, Any]:
     """The false-positive counts of update `position` (fastsegm.incremental.false_positives);
     empty counts when the model before it is gone (a resumed run) or no test image shows its classes."""
-    from fastsegm.incremental.false_positives import (IOU_THRESHOLD, SCORE_THRESHOLD, NewClassView,
-                                                      false_positive_counts)
+    from fastsegm.incremental.false_positives import IOU_THRESHOLD, SCORE_THRESHOLD, false_positive_counts
 
     new = list(steps[position].classes)
     old = sorted({c for s in steps[:position] for c in s.classes})
-    view = NewClassView(test, test_labels, new, old + new)
+    view = SeenClassView(test, test_labels, seen=old + new, shown=new)
     row = {**context, "step": position, "new_classes": new, "old_classes": old, "images": len(view),
            "objects": None, "score_threshold": SCORE_THRESHOLD, "iou_threshold": IOU_THRESHOLD}
     if before is None or not len(view):

@@ -10,11 +10,12 @@ import torch
 from fastsegm.data.sample import Sample
 from fastsegm.heads.modules import moved_estimator
 from fastsegm.heads.online_detection import detection_outputs
-from fastsegm.incremental.false_positives import (COUNTS, FALSE_POSITIVE_COLUMNS, NewClassView, Renormalized,
+from fastsegm.incremental.false_positives import (COUNTS, FALSE_POSITIVE_COLUMNS, Renormalized,
                                                   count_false_positives, count_mislabelled, false_positive_counts,
                                                   read_false_positive_csv, without_old_retraining,
                                                   write_false_positive_csv)
 from fastsegm.incremental.learner import IncrementalLearner
+from fastsegm.incremental.views import SeenClassView
 from fastsegm.kernels.normalization import FeatureNormalizer
 
 from .conftest import sequence
@@ -119,7 +120,7 @@ def test_the_counts_of_the_three_models(two_updates, tiny_network):
     before, after, _ = two_updates
     test = sequence(2, 2, 10) + sequence(1, 2, 12)
     labels = [[int(c) for c in s.labels] for s in test]
-    view = NewClassView(test, labels, new=[2], seen=[1, 2])
+    view = SeenClassView(test, labels, seen=[1, 2], shown=[2])
     assert len(view) == 2
     counts = false_positive_counts(tiny_network, before, after, view, old_classes=[1], device=torch.device("cpu"))
     assert set(counts) == {"objects", *COUNTS} and counts["objects"] == 2
