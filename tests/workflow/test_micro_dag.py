@@ -121,8 +121,7 @@ def test_the_depth_mask_variant_trains_on_the_depth_copy_and_scores_on_the_true_
            " --out results/micro/data/depth_masks/synth_ho3d" in commands
     train = next(line for line in commands.splitlines() if "--variant depth_masks" in line)
     assert "--root results/micro/data/depth_masks/synth_ho3d " in train
-    predict = next(line for line in commands.splitlines() if line.strip().startswith("fastsegm predict")
-                   and "ours/depth_masks" in line)
+    predict = next(line for line in commands.splitlines() if "fastsegm predict" in line and "ours/depth_masks" in line)
     assert "--root results/micro/data/synth_ho3d " in predict
-    report = next(line for line in commands.splitlines() if line.strip().startswith("fastsegm report"))
+    report = next(line for line in commands.splitlines() if "fastsegm report" in line)
     assert "--depth-masks results/micro/data/depth_masks/synth_ho3d/depth_masks.json" in report
