@@ -90,7 +90,7 @@ def _json_stats(stats: Any) -> dict[str, Any]:
 
 def _fit_bootstrapped_module(name: str, data: ModuleData, normalizer: Any, module_config: Mapping[str, Any],
                              base_seed: int | None, progress: bool) -> OnlineModule:
-    from fastsegm.kernels import minibootstrap
+    from fastsegm.kernels.minibootstrap import fit_once, minibootstrap
 
     on_normalized = name == "rpn"
     classifiers: dict[int, Any] = {}
@@ -102,8 +102,11 @@ def _fit_bootstrapped_module(name: str, data: ModuleData, normalizer: Any, modul
         if item.positives.shape[0] > 0:
             positives = normalizer.transform(item.positives.to(torch.float32))
             batches = [normalizer.transform(b.to(torch.float32)) for b in item.negative_batches]
-            model, key_stats = minibootstrap(
-                _classifier_factory(name, module_config, base_seed, key), positives, batches,
+            make = _classifier_factory(name, module_config, base_seed, key)
+            # A head may mine no hard negatives (`minibootstrap = False`: a training-free memory).
+            fit = minibootstrap if getattr(make(), "minibootstrap", True) else fit_once
+            model, key_stats = fit(
+                make, positives, batches,
                 easy_threshold=float(module_config["easy_threshold"]),
                 hard_threshold=float(module_config["hard_threshold"]))
             stats[int(key)] = _json_stats(key_stats)

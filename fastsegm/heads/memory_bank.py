@@ -44,18 +44,22 @@ class MemoryBankHead(Estimator):
     M: memory size (up to M/2 positives, the rest negatives; one side fills in when the other is
     short). top_k: similarities averaged per side (fewer when a side holds fewer). temperature:
     the contrast's scale before the tanh (smaller: sharper scores). seed: the subsample (None:
-    random). options: FalkonOptions fields (device, dtype, max_memory_bytes, threads).
+    random). minibootstrap: in the RPN and detection modules, mine the negatives with the
+    Minibootstrap (n_B fits, the memory drawn from the hard ones) instead of one memory drawn from
+    all the negatives (False, the default: training-free, one fit). options: FalkonOptions fields
+    (device, dtype, max_memory_bytes, threads).
 
     Fitted attributes: positives_ (p, d) and negatives_ (q, d) unit rows on the compute device;
     n_features_in_.
     """
 
     def __init__(self, M: int = 1000, top_k: int = 10, temperature: float = 0.1, seed: int | None = None,
-                 options: Any = None) -> None:
+                 minibootstrap: bool = False, options: Any = None) -> None:
         self.M = M
         self.top_k = top_k
         self.temperature = temperature
         self.seed = seed
+        self.minibootstrap = minibootstrap
         self.options = options
 
     def _check_hyperparameters(self) -> None:

@@ -286,7 +286,7 @@ def _builtin(name: str, class_path: str, parameters: dict[str, Any]) -> None:
 # torch; tests/heads/test_contract.py checks that they equal the classes' own.
 _builtin("ridge", "fastsegm.heads.ridge:RidgeHead", {"penalty": 1e-3})
 _builtin("memory_bank", "fastsegm.heads.memory_bank:MemoryBankHead",
-         {"M": 1000, "top_k": 10, "temperature": 0.1})
+         {"M": 1000, "top_k": 10, "temperature": 0.1, "minibootstrap": False})
 _REGISTRY["ridge"].description = "linear ridge regression, closed form (fastsegm/heads/ridge.py)"
 _REGISTRY["memory_bank"].description = ("training-free: top-k cosine similarity to stored positives "
                                         "against negatives (fastsegm/heads/memory_bank.py)")

@@ -76,3 +76,20 @@ def minibootstrap(make_classifier: Callable[[], Any], positives: torch.Tensor,
                       "easy_removed": removed, "seconds": time.perf_counter() - tic})
         logger.debug("minibootstrap iteration %d: %s", j, stats[-1])
     return model, stats
+
+
+def fit_once(make_classifier: Callable[[], Any], positives: torch.Tensor, negative_batches: Sequence[torch.Tensor],
+             easy_threshold: float = -0.9, hard_threshold: float = -0.7) -> tuple[Any | None, list[dict[str, Any]]]:
+    """One fit on the positives and every negative batch: the Minibootstrap's place for a head that
+    mines no hard negatives (a training-free memory keeps a sample of them all). Same arguments
+    (the thresholds unused) and returns as `minibootstrap`, with one stats dict."""
+    _check_batches(positives, negative_batches)
+    if positives.shape[0] == 0:
+        return None, []
+    tic = time.perf_counter()
+    negatives = torch.cat([b.to(device=positives.device, dtype=positives.dtype) for b in negative_batches]) \
+        if negative_batches else positives.new_zeros((0, positives.shape[1]))
+    labels = torch.cat([positives.new_ones(positives.shape[0]), -positives.new_ones(negatives.shape[0])])
+    model = make_classifier().fit(torch.cat([positives, negatives]), labels)
+    return model, [{"iteration": 1, "cache_size": int(negatives.shape[0]), "hard_added": int(negatives.shape[0]),
+                    "easy_removed": 0, "seconds": time.perf_counter() - tic}]

@@ -46,7 +46,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from fastsegm.cli_options import (add_n_b, add_train_split, add_val_split, add_workers, data_options,
-                                      torch_options)
+                                      positive_int, torch_options)
 
     train = subparsers.add_parser(
         "train", parents=[data_options(), torch_options()],
@@ -100,6 +100,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--head", metavar="NAME",
                       help="registered classifier head of every module (default: the config's)")
     tune.add_argument("--modules", help="comma-separated modules to tune (default: all the protocol fits)")
+    tune.add_argument("--val-images", type=positive_int, metavar="N",
+                      help="score the grid on N images evenly spaced over the validation split (default: all)")
     tune.add_argument("--out", required=True, help="output folder")
     tune.add_argument("--method", metavar="NAME",
                       help="the method's name in the workflow's methods table, recorded in tune.csv "
@@ -139,6 +141,6 @@ def run_tune(args: argparse.Namespace) -> int:
     result = tune_protocol(args.protocol, args.model, args.dataset, args.root, args.train_split, args.val_split,
                            args.config or None, args.seed, args.n_b, args.sigma, args.lambdas, args.out,
                            modules=modules, device=args.device, progress=progress, method=args.method,
-                           grid=dict(args.grid), head=args.head, workers=args.workers)
+                           grid=dict(args.grid), head=args.head, workers=args.workers, val_images=args.val_images)
     print(json.dumps(result["best"]))
     return 0

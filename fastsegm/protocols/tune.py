@@ -149,7 +149,7 @@ def tune_protocol(protocol: Any, pretrained_path: str | os.PathLike, dataset: st
                   out_dir: str | os.PathLike, *, modules: Sequence[str] | None = None,
                   selection: Mapping[str, str] | None = None, device: Any = None, progress: bool = True,
                   batch_size: int = 1, method: str | None = None, grid: Mapping[str, Sequence[Any]] | None = None,
-                  head: str | None = None, workers: int = 0) -> dict[str, Any]:
+                  head: str | None = None, workers: int = 0, val_images: int | None = None) -> dict[str, Any]:
     """Cross-validate the head parameters of each module of `protocol` on `val_split`.
 
     protocol / pretrained_path / dataset / root / train_split / config / seed: as for
@@ -161,7 +161,8 @@ def tune_protocol(protocol: Any, pretrained_path: str | os.PathLike, dataset: st
     tune (default: all the protocol fits). selection: module -> metric (DEFAULT_SELECTION).
     method: the method's name in the workflow's methods table, recorded in tune.csv (default:
     the protocol's name). workers: processes decoding the images ahead (the feature pass and
-    each validation pass; 0: none).
+    each validation pass; 0: none). val_images: score every grid point on that many images evenly
+    spaced over the validation split (None: all of them; a smaller set is a cheaper, noisier score).
     Writes out_dir/tune.csv and out_dir/best.yaml; features are cached under out_dir/cache.
     Returns {"best": module -> the chosen overrides, "rows": the CSV rows}.
     Raises FileNotFoundError / ValueError for bad inputs (unknown module or metric, bad grid, a
@@ -170,6 +171,7 @@ def tune_protocol(protocol: Any, pretrained_path: str | os.PathLike, dataset: st
     from fastsegm.atomic import atomic_open
     from fastsegm.data import open_split
     from fastsegm.data.coco_writers import gt_document
+    from fastsegm.data.subset import evenly_spaced
     from fastsegm.heads.registry import classifier_spec
     from fastsegm.protocols.train import apply_head, check_head, open_training_run
 
@@ -204,7 +206,7 @@ def tune_protocol(protocol: Any, pretrained_path: str | os.PathLike, dataset: st
         point_overrides(settings["heads"][module], points[0], module)
     n_B = int(settings["benchmark_n_B"] if n_B is None else n_B)
     runner.run_shared(n_B)
-    validation = open_split(dataset, root, val_split, train=False, progress=progress)
+    validation = evenly_spaced(open_split(dataset, root, val_split, train=False, progress=progress), val_images)
     ground_truth = gt_document(validation, progress=False)
 
     memo: dict[str, Any] = {}

@@ -86,10 +86,11 @@ def test_check_classifier_names_the_broken_rule(rule, check):
 
 def test_a_head_parameter_is_validated_by_its_head():
     config = resolve_config({"segmentation": {"classifier": "memory_bank", "memory_bank": {"top_k": 3}}})
-    assert config["segmentation"]["memory_bank"] == {"M": 1000, "top_k": 3, "temperature": 0.1}
+    assert config["segmentation"]["memory_bank"] == {"M": 1000, "top_k": 3, "temperature": 0.1,
+                                                     "minibootstrap": False}
     assert "memory_bank" not in config["detection"]  # falkon there: its parameters are the section's keys
     with pytest.raises(ValueError, match=r"segmentation.memory_bank: unknown parameter\(s\) \['topk'\] "
-                                         r"of head 'memory_bank'; its parameters are \['M', 'temperature', 'top_k'\]"):
+                                         r"of head 'memory_bank'; its parameters are \['M', 'minibootstrap', 'temperature', 'top_k'\]"):
         resolve_config({"segmentation": {"memory_bank": {"topk": 3}}})
     with pytest.raises(ValueError, match=r"rpn.memory_bank.top_k must be a int \(default 10\), got 2.5"):
         resolve_config({"rpn": {"memory_bank": {"top_k": 2.5}}})
@@ -105,7 +106,8 @@ def test_a_head_class_registered_by_head_factory_fits_saves_and_loads(tmp_path):
 
     register_classifier("scaled_bank")(head_factory(Scaled))
     try:
-        assert classifier_spec("scaled_bank").parameters == {"M": 1000, "top_k": 10, "temperature": 0.1}
+        assert classifier_spec("scaled_bank").parameters == {"M": 1000, "top_k": 10, "temperature": 0.1,
+                                                             "minibootstrap": False}
         config = json.loads(json.dumps(SMALL_CONFIG))
         for module in ("rpn", "detection", "segmentation"):
             config[module].update(classifier="scaled_bank", scaled_bank={"top_k": 2})
@@ -149,3 +151,19 @@ def test_a_stored_row_does_not_vote_for_itself():
     assert float(fresh) < float(stored)  # the fresh query still has the stored one as a neighbour
     lone = MemoryBankHead(M=10, top_k=3, temperature=1.0).fit(X[:2], torch.tensor([1.0, -1.0]))
     torch.testing.assert_close(lone.predict(X[:1]), torch.tanh(torch.tensor([0.0 - 0.0])))
+
+
+@pytest.mark.parametrize("mines", [False, True])
+def test_the_memory_bank_mines_negatives_only_when_asked(mines):
+    """Training-free by default: one memory from all the negatives; with minibootstrap=True, the
+    Minibootstrap's n_B fits and the memory drawn from the hard negatives it kept."""
+    config = json.loads(json.dumps(SMALL_CONFIG))
+    for module in ("rpn", "detection", "segmentation"):
+        config[module].update(classifier="memory_bank", memory_bank={"M": 60, "minibootstrap": mines})
+    training_set = make_training_set()
+    modules = fit_online_modules(training_set, config, progress=False)
+    key, stats = next((k, s) for k, s in modules.detection.stats.items() if s["iterations"])
+    batches = training_set.detection.classifiers[key].negative_batches
+    assert len(stats["iterations"]) == (len(batches) if mines else 1)
+    if not mines:
+        assert stats["iterations"][0]["cache_size"] == sum(int(b.shape[0]) for b in batches)

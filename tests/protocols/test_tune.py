@@ -23,13 +23,19 @@ def test_tune_writes_the_grid_and_the_best_values(micro, tmp_path, monkeypatch):
         return original(self, modules, *args, **kwargs)
 
     monkeypatch.setattr(ProtocolRunner, "_fit", counting_fit)
+    import fastsegm.data.coco_writers as writers
+
+    scored, gt_document = [], writers.gt_document
+    monkeypatch.setattr(writers, "gt_document", lambda split, **kw: scored.append(len(split)) or gt_document(split, **kw))
     out = tmp_path / "tune"
     run_cli("tune", "--protocol", "ours", "--model", micro.pretrained, "--dataset", "synth_ycbv",
             "--root", micro.data("synth_ycbv"), "--train-split", micro.split("synth_ycbv", "train"),
             "--val-split", micro.split("synth_ycbv", "val"), "--config", micro.method_config, "--seed", "0",
-            "--n-b", "2", "--sigma", "4,20", "--lambda", "1e-3", "--modules", "segmentation", "--out", out)
+            "--n-b", "2", "--sigma", "4,20", "--lambda", "1e-3", "--modules", "segmentation", "--out", out,
+            "--val-images", "5")
     # Only the module being tuned is refitted: RPN and detection are fitted once.
     assert fits == [["rpn", "detection", "segmentation"], ["segmentation"]]
+    assert scored == [5]  # the grid is scored on 5 images evenly spaced over the validation split
     with open(out / "tune.csv", newline="", encoding="utf-8") as handle:
         rows = list(csv.DictReader(handle))
     assert [(r["module"], float(r["sigma"]), float(r["lambda"])) for r in rows] == \

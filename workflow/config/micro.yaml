@@ -61,6 +61,9 @@ tuning:
   sigma: [10, 20]
   lambda: [1.0e-3]
   n_B: 2
+  # 12 of the 40 validation images: the grid's seven validation passes were the micro run's
+  # longest job (30 s of its 3 minutes).
+  val_images: 12
 
 baseline_settings:
   lr: 0.01

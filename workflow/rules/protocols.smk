@@ -31,6 +31,8 @@ def tune_params(wildcards):
     n_B = tuning["n_B"] or PLAN.benchmark_n_B(wildcards.dataset, wildcards.method)
     head = PLAN.head(wildcards.method)
     common = f"--protocol {entry['protocol']} --method {wildcards.method} --head {head} --n-b {n_B} --seed {tuning['seed']}"
+    if tuning["val_images"]:
+        common += f" --val-images {tuning['val_images']}"
     if head == "falkon":
         return f"{common} --sigma {format_float_list(tuning['sigma'])} --lambda {format_float_list(tuning['lambda'])}"
     grid = " ".join(f"{name}={format_grid_values(values)}" for name, values in PLAN.tuning_grid(head).items())

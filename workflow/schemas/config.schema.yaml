@@ -395,6 +395,11 @@ properties:
           minProperties: 1
           additionalProperties: {type: array, minItems: 1}
       n_B: {type: [integer, "null"], minimum: 1, default: null, description: "n_B to tune at (null - the benchmark n_B)."}
+      val_images:
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+        description: "Validation images each grid point is scored on, evenly spaced over the split (null - all)."
       seed: {type: integer, default: 0, description: Seed of the tuning run's extraction.}
   spread:
     type: object
