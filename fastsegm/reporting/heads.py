@@ -88,7 +88,9 @@ def heads_table(measured: ResultSet, runs: list[Run], methods: MethodTable) -> T
                          "—" if gap is None else f"{gap:+.2f}"])
     if not rows:
         return None
-    notes = [STD_NOTE, "Every head is fitted on the same features, splits and Minibootstrap; 'Heads' fit' is the "
+    notes = [STD_NOTE, "Every head is fitted on the same features, splits and Minibootstrap batches (a head that "
+             "mines no hard negatives, the training-free memory bank by default, in one fit on all of them, "
+             "docs/heads.md#memory-bank); 'Heads' fit' is the "
              "sum of the rpn, detection and segmentation phases, where the heads differ (extraction and "
              "Stage 2 are shared). The last column: mean mAP50 segm minus that of the FALKON method of the "
              "same protocol on the dataset. Predict FPS: test images per second of the model alone (its "
