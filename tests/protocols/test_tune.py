@@ -99,7 +99,7 @@ def test_tune_searches_a_heads_own_parameters(micro, tmp_path):
 
 def test_a_grid_parameter_the_head_lacks_is_named(micro, tmp_path):
     with pytest.raises(ValueError, match=r"segmentation's head 'memory_bank' has no parameter\(s\) \['topk'\]; "
-                                         r"its parameters are \['M', 'temperature', 'top_k'\]"):
+                                         r"its parameters are \['M', 'minibootstrap', 'temperature', 'top_k'\]"):
         tune_protocol("ours", micro.pretrained, "synth_ycbv", micro.data("synth_ycbv"),
                       micro.split("synth_ycbv", "train"), micro.split("synth_ycbv", "val"), micro.method_config,
                       0, 2, None, None, tmp_path / "out", modules=["segmentation"], progress=False,

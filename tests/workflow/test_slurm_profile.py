@@ -16,7 +16,8 @@ What is compared (the rule the helpers below implement):
   run's date, host and git revision) or come from a model cut at a wall-clock budget (`budget` in
   the name, e.g. the `budgets` variant). JSON files are compared as data, without the keys that
   hold clock readings or name the machine: `provenance`, and keys with a word (split on `_`) in
-  VOLATILE_WORDS (e.g. `train_s`, `date`, `host`); a JSON whose `meta.budget_s` is set is skipped
+  VOLATILE_WORDS (e.g. `train_s`, `date`, `host`, and a stream's `phases`, `keeps_up`,
+  `behind_from`); a JSON whose `meta.budget_s` is set is skipped
   (a wall-clock budget result).
   CSV files are compared cell by cell, without VOLATILE_WORDS columns and without rows whose
   `budget_s` is set. Other text files are compared byte for byte. Binary files (model weights,
@@ -59,8 +60,11 @@ EXCLUDED_DIRS = frozenset({"logs", "benchmarks", "timings", ".snakemake"})
 EXCLUDED_NAME_PARTS = ("timing", "provenance", "budget")
 #: JSON keys / CSV columns with one of these `_`-separated words hold clock readings or name the
 #: machine ("s" is the project's suffix for seconds: train_s, budget_s).
+#: The stream's measurements depend on the clock too: its phases (seconds), whether extraction kept
+#: up with the rate, from which frame it fell behind, its backlog.
 VOLATILE_WORDS = frozenset({"provenance", "date", "time", "times", "timing", "timings", "timestamp",
-                            "seconds", "s", "elapsed", "wall", "fps", "host", "hostname", "device"})
+                            "seconds", "s", "elapsed", "wall", "fps", "host", "hostname", "device",
+                            "phases", "behind", "backlog", "keeps", "kept"})
 
 
 def slurm_skip_reason() -> str | None:
@@ -243,12 +247,16 @@ def test_micro_dag_same_results_locally_and_on_slurm(tmp_path, request):
 def test_volatile_names_are_words_not_substrings():
     assert volatile("train_s") and volatile("provenance") and volatile("date") and volatile("host")
     assert not volatile("candidates") and not volatile("mAP50_segm") and not volatile("seed")
+    # A stream's clock-dependent measurements (stream.json, results.csv's stream columns).
+    assert all(volatile(k) for k in ("phases", "keeps_up", "behind_from", "fell_behind", "backlog_at_end",
+                                     "stream_kept_up", "stream_extraction_fps", "last_frame_to_model_s"))
+    assert not volatile("frames") and not volatile("queue_size")
 
 
 def test_stable_json_drops_volatile_keys_recursively():
     data = {"meta": {"seed": 1, "budget_s": None}, "mAP50_segm": 12.5,
-            "provenance": {"date": "now"}, "phases": [{"name": "fit", "wall_s": 3.2}]}
-    assert stable_json(data) == {"meta": {"seed": 1}, "mAP50_segm": 12.5, "phases": [{"name": "fit"}]}
+            "provenance": {"date": "now"}, "stages": [{"name": "fit", "wall_s": 3.2}]}
+    assert stable_json(data) == {"meta": {"seed": 1}, "mAP50_segm": 12.5, "stages": [{"name": "fit"}]}
 
 
 def test_stable_csv_drops_timing_columns_and_budget_rows():

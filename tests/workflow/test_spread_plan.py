@@ -64,7 +64,8 @@ def test_null_methods_and_variants_are_every_one():
     config["spread"] = {"pretrain_seeds": [3, 4]}
     plan = Plan(config).spread.seed_plans[4]
     assert plan.run == "tiny_p4" and list(plan.methods) == list(config["methods"])
-    assert {run.variant for run in plan.training_runs} == {"base", "no_shuffle", "random_init", "incremental", "budgets"}
+    assert {run.variant for run in plan.training_runs} == {"base", "no_shuffle", "random_init", "incremental", "stream",
+                                                           "depth_masks", "budgets"}
 
 
 @pytest.mark.parametrize("spread, key", [

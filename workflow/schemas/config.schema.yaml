@@ -420,7 +420,7 @@ properties:
         description: "The methods of each seed's grid (null - every method)."
       variants:
         type: [array, "null"]
-        items: {type: string, enum: [no_shuffle, random_init, budgets]}
+        items: {type: string, enum: [no_shuffle, random_init, incremental, stream, depth_masks, budgets]}
         default: null
         description: "The ablations of each seed's grid besides the base configurations; budgets is the baselines' budget curve (null - every one)."
 required: [run]
