@@ -10,7 +10,9 @@ pretrain:
   preset: tiny_c4
   seed: 0
   settings:
-    iterations: 150
+    # 100 steps (10.6 s for 150 measured): the micro run checks the plumbing, and its pre-training
+    # is the one job nothing runs beside.
+    iterations: 100
     batch_size: 2
     warmup_iterations: 10
     checkpoint_every: 1000
