@@ -162,10 +162,14 @@ class Plan(ReportFiles):
         return self.dataset_settings(name)["root"]
 
     def has_depth(self, name: str) -> bool:
-        """Whether dataset `name` has the depth frames `fastsegm depth-masks` reads (HO-3D's layout)."""
+        """Whether dataset `name` has the depth frames `fastsegm depth-masks` reads (HO-3D's layout);
+        each manifest is read once (the grid asks for every method of every dataset)."""
         from fastsegm.data.manifest import load_manifest
 
-        return load_manifest(name).format == "ho3d"
+        cache = self.__dict__.setdefault("_has_depth", {})
+        if name not in cache:
+            cache[name] = load_manifest(name).format == "ho3d"
+        return cache[name]
 
     def depth_root(self, name: str) -> str:
         """The copy of dataset `name` whose masks come from depth (`fastsegm depth-masks`)."""

@@ -11,7 +11,6 @@ taught, and the accuracy cost of training on masks made from depth.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -123,11 +122,14 @@ def _finding(totals: Mapping[str, list[int | None]], what: str, name: str) -> st
 def read_depth_summaries(paths: Sequence[str | os.PathLike]) -> dict[str, dict[str, Any]]:
     """dataset -> the depth_masks.json of `fastsegm depth-masks`. Raises ValueError naming a file
     that is not one, or two files of one dataset."""
+    from fastsegm.data.json_files import read_json
+
     found: dict[str, dict[str, Any]] = {}
     for name in paths:
         path = Path(name)
-        data = json.loads(path.read_text(encoding="utf-8"))
-        missing = [k for k in ("dataset", "frames", "kept", "dropped", "no_blob", "mean_iou") if k not in data]
+        data = read_json(path, "depth-mask summary")
+        missing = [k for k in ("dataset", "frames", "kept", "dropped", "no_blob", "mean_iou")
+                   if not isinstance(data, dict) or k not in data]
         if missing:
             raise ValueError(f"{path}: not a depth_masks.json of `fastsegm depth-masks` (no {missing})")
         if data["dataset"] in found:

@@ -37,6 +37,7 @@ from fastsegm.reporting.per_class import PER_CLASS_COLUMNS, read_per_class_csv, 
 from fastsegm.reporting.runs import check_unique_timing_rows, join_runs
 from fastsegm.reporting.scoring import (CI_KEYS, COCO_KEYS, EVALUATION_FIELDS, EXTRA_KEYS, SPEED_KEYS,
                                         STREAM_KEYS, from_results_row)
+from fastsegm.stream.run import read_stream_report
 from fastsegm.timing import write_timing_csv
 
 COCO_COLUMNS = COCO_KEYS
@@ -98,7 +99,7 @@ def tabulate(metrics_files: Sequence[str | os.PathLike], timing_files: Sequence[
         records.append((record, keys, extra))
         per_class += rows_of_metrics(data, path, keys)
     speeds = [(Path(name), read_speed(name)) for name in speed_files]
-    streams = [(Path(name), read_stream_file(name)) for name in stream_files]
+    streams = [(Path(name), read_stream_report(name, joined=True)) for name in stream_files]
     timings = []
     for name in timing_files:
         path = Path(name)
@@ -140,24 +141,6 @@ def _join_files(records: list[tuple[dict, dict, dict]], files: list[tuple[Path, 
             raise ValueError(f"{path}: a second {what} for {matches[0]['metrics_file']}")
         joined.add(id(matches[0]))
         matches[0].update(values(data))
-
-
-def read_stream_file(path: str | os.PathLike) -> dict[str, Any]:
-    """A stream.json of `fastsegm stream`, checked for what tabulate joins (torch-free). Raises
-    FileNotFoundError / ValueError naming the file."""
-    from fastsegm.data.json_files import read_json
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"stream file {path} does not exist (written by `fastsegm stream`)")
-    data = read_json(path, "stream file")
-    needed = ("rate_fps", "extraction_fps", "keeps_up", "last_frame_to_model_s")
-    if not isinstance(data, dict) or any(key not in data for key in needed):
-        raise ValueError(f"{path}: not a stream file (a JSON object with {', '.join(needed)}, as "
-                         "`fastsegm stream` writes)")
-    if not isinstance(data.get("meta"), dict) or not isinstance(data.get("model"), str):
-        raise ValueError(f"{path}: the stream file does not say whose it is (meta object and model stem)")
-    return data
 
 
 def stream_values(data: Mapping[str, Any]) -> dict[str, Any]:

@@ -76,15 +76,20 @@ def run_stream(pretrained_path: str | os.PathLike, dataset: str, root: str | os.
     return summary
 
 
-def read_stream_report(path: str | os.PathLike) -> dict[str, Any]:
-    """A stream.json back (for the report's stream table). Raises ValueError naming the file when
-    it lacks the measured times."""
-    import json
+def read_stream_report(path: str | os.PathLike, joined: bool = False) -> dict[str, Any]:
+    """A stream.json back (the report's stream table; `fastsegm tabulate --streams`), torch-free.
+    joined: also require the model's `meta` and `model` stem that tabulate joins it by. Raises
+    FileNotFoundError / ValueError naming the file when it is missing or lacks the measured times."""
+    from fastsegm.data.json_files import read_json
 
     path = Path(path)
-    data = json.loads(path.read_text(encoding="utf-8"))
-    missing = [key for key in ("rate_fps", "frames", "extraction_fps", "fell_behind", "last_frame_to_model_s")
-               if key not in data]
+    if not path.is_file():
+        raise FileNotFoundError(f"stream file {path} does not exist (written by `fastsegm stream`)")
+    data = read_json(path, "stream file")
+    needed = ("rate_fps", "frames", "extraction_fps", "fell_behind", "keeps_up", "last_frame_to_model_s")
+    missing = [key for key in needed if not isinstance(data, dict) or key not in data]
     if missing:
-        raise ValueError(f"{path}: not a stream report (no {missing})")
+        raise ValueError(f"{path}: not a stream file (no {missing}; `fastsegm stream` writes them)")
+    if joined and (not isinstance(data.get("meta"), dict) or not isinstance(data.get("model"), str)):
+        raise ValueError(f"{path}: the stream file does not say whose it is (meta object and model stem)")
     return data

@@ -65,7 +65,8 @@ def test_a_speed_file_of_no_tabulated_model_is_named(folder, tmp_path, capsys):
 
 
 def _stream_file(folder, n_B, model, **changes):
-    data = {"rate_fps": 10.0, "frames": 5, "extraction_fps": 19.5, "keeps_up": True, "last_frame_to_model_s": 2.25,
+    data = {"rate_fps": 10.0, "frames": 5, "extraction_fps": 19.5, "fell_behind": False, "keeps_up": True,
+            "last_frame_to_model_s": 2.25,
             "meta": META.replace(n_B=n_B).to_dict(), "model": model, **changes}
     path = folder / "models" / f"stream_{model}.json"
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -89,7 +89,6 @@ def test_stream_cli_writes_model_and_report(micro_ho3d, tmp_path, capsys):
                  "--out", str(out), "--method", "ours", "--variant", "stream", "--head", "falkon"])
     assert code == 0
     assert "last frame to model" in capsys.readouterr().out
-    from fastsegm.reporting.tidy import read_stream_file
     from fastsegm.stream.run import read_stream_report
     from fastsegm.timing import read_timing_csv
 
@@ -98,7 +97,7 @@ def test_stream_cli_writes_model_and_report(micro_ho3d, tmp_path, capsys):
     # Whose stream it is, as tabulate joins it: the model's meta and file stem.
     meta = {"method": "ours", "variant": "stream", "head": "falkon", "n_B": 2, "seed": 0, "trial": 0}
     assert {k: report["meta"][k] for k in meta} == meta and report["model"] == "model_stream"
-    assert read_stream_file(out / "stream.json")["model"] == "model_stream"
+    assert read_stream_report(out / "stream.json", joined=True)["model"] == "model_stream"
     index = json.loads((out / "models.json").read_text())
     assert index["models"][0]["meta"]["variant"] == "stream"
     # Its timing rows are the stream's phases, the extraction during acquisition among them.
