@@ -4,7 +4,8 @@
 
 Checks paper_figures/{run}/: report.md and report.html, claims.csv with a decided status for every
 claim of every dataset, the figures of every dataset (trade-off, precision / recall, per-class AP,
-Train Time by phase: PNG, PDF and data CSV, each shown in report.md), the tables (each with at least
+Train Time by phase: PNG, PDF and data CSV, each shown in report.md), the pre-training curve where
+the DAG pre-trains the network, the tables (each with at least
 one data row, and its LaTeX in booktabs style; the robot setting's among them where their variants
 ran), the timing CSVs; and results/{run}/: the tidy
 tables, with every configuration the claims use measured on the configured number of trials.
@@ -41,7 +42,11 @@ def problems(plan: Plan) -> list[str]:
     drawn = [figures / "figures" / f"{kind}_{d}.{ext}" for d in plan.targets for kind in plan.figure_kinds(d)
              for ext in ("png", "pdf", "csv")]
     sheets = [Path(plan.contact_sheet_file(d)) for d in plan.targets] if plan.config["contact_sheet"] else []
-    for path in [figures / "report.md", figures / "report.html", figures / "claims.csv", *drawn, *sheets,
+    # The images report.md shows besides the per-dataset figures: the contact sheets and, where the
+    # DAG pre-trains the network, its learning curve (with its CSV).
+    shown = sheets + ([figures / "figures" / "pretrain_curve.png"] if plan.pretrain_curve else [])
+    curve = [Path(plan.pretrain_curve)] if plan.pretrain_curve else []
+    for path in [figures / "report.md", figures / "report.html", figures / "claims.csv", *drawn, *shown, *curve,
                  results / "results.csv", results / "timings.csv", results / "per_class.csv"]:
         if not path.is_file() or path.stat().st_size == 0:
             found.append(f"{path}: missing or empty")
@@ -49,8 +54,8 @@ def problems(plan: Plan) -> list[str]:
         text = (figures / "report.md").read_text(encoding="utf-8")
         found += [f"{figures / 'report.md'}: does not show figures/{kind}_{d}.png" for d in plan.targets
                   for kind in plan.figure_kinds(d) if f"(figures/{kind}_{d}.png)" not in text]
-        found += [f"{figures / 'report.md'}: does not show {sheet.name}" for sheet in sheets
-                  if f"(figures/{sheet.name})" not in text]
+        found += [f"{figures / 'report.md'}: does not show {image.name}" for image in shown
+                  if f"(figures/{image.name})" not in text]
     for table in sorted((figures / "tables").glob("*.csv")):
         tex = table.with_suffix(".tex")
         if not tex.is_file():

@@ -207,6 +207,11 @@ class Plan(ReportFiles):
         return f"{self.root}/models/feature_model.pt"
 
     @property
+    def pretrain_curve(self) -> str | None:
+        """The pre-training learning curve (pretrain_curve.csv); None when the network is imported."""
+        return None if self.feature_weights else f"{self.root}/models/pretrain_curve.csv"
+
+    @property
     def random_init_model(self) -> str:
         return f"{self.root}/models/random_init.pt"
 

@@ -90,10 +90,15 @@ class ReportFiles:
         return {"methods": methods, "variants": {k: list(v) for k, v in self.config["variants"].items()},
                 "trials": int(self.config["trials"]), "variant_trials": dict(self.config["variant_trials"])}
 
+    @property
+    def claims_csv(self) -> str:
+        """The report's verdict on every claim and dataset (`fastsegm report`)."""
+        return f"{self.figures}/claims.csv"
+
     def report_files(self) -> list[str]:
         """The report's files the DAG declares: report.md, the claims and each dataset's figures."""
         sheets = [self.contact_sheet_file(d) for d in self.targets] if self.config["contact_sheet"] else []
-        return ([f"{self.figures}/report.md", f"{self.figures}/claims.csv"]
+        return ([f"{self.figures}/report.md", self.claims_csv]
                 + [f"{self.figures}/figures/{kind}_{d}.png" for d in self.targets for kind in self.figure_kinds(d)]
                 + sheets)
 

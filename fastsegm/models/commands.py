@@ -28,6 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--weights", help="initial weights: a model file or a torchvision state dict "
                                           "(r50_fpn: the COCO weights file when offline)")
     parser.add_argument("--no-resume", action="store_true", help="ignore an existing OUT.ckpt")
+    parser.add_argument("--curve-csv", help="also write the learning curve (training loss windows and the "
+                                            "validation losses of val_every) to this CSV")
     parser.set_defaults(func=run_pretrain)
 
     twin = subparsers.add_parser(
@@ -96,6 +98,10 @@ def run_pretrain(args: argparse.Namespace) -> int:
     logging.getLogger("fastsegm.pretrain").info(
         "wrote %s: %s, %d steps, %s, %.1f s of training", out, args.preset, metadata["iteration"],
         losses_summary(metadata["losses"]), metadata["train_seconds"])
+    if args.curve_csv:
+        from fastsegm.models.pretrain_curve import write_curve_csv
+
+        write_curve_csv(args.curve_csv, metadata)
     return 0
 
 

@@ -66,9 +66,15 @@ class PretrainConfig:
     checkpoint_every: int = 100
     # Loss averages are recorded (and shown on the progress bar) every this many steps.
     log_every: int = 10
+    # Mean validation losses every this many steps as well as at the end (with a validation
+    # split): the learning curve that shows whether pre-training has plateaued. None: at the end
+    # only. Validation is outside the training clock and draws nothing the steps draw.
+    val_every: int | None = None
 
     def __post_init__(self) -> None:
         positive = ("iterations", "batch_size", "checkpoint_every", "log_every")
+        if self.val_every is not None and int(self.val_every) < 1:
+            raise ValueError(f"pretrain config: val_every must be >= 1 or null, got {self.val_every}")
         for name in positive:
             if int(getattr(self, name)) < 1:
                 # Pre-training always steps; a weights file used as it is goes through import.
@@ -116,7 +122,7 @@ def _step_seed(seed: int, step: int) -> int:
 
 
 # Fields that may change between an interrupted run and its resumption.
-_RESUME_FREE_FIELDS = ("checkpoint_every", "log_every")
+_RESUME_FREE_FIELDS = ("checkpoint_every", "log_every", "val_every")
 
 
 def _resume_identity(metadata: Mapping[str, Any]) -> dict[str, Any]:
@@ -168,7 +174,8 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
     and dataset size); False starts over. weights_path / preset_options: passed to `build_preset`.
     classes / dataset_name: recorded in the metadata. device: default CUDA when available.
     The file's metadata: preset record (for `load_pretrained`), resolved config, seed, losses
-    (averages every log_every steps), val_losses, train_seconds, provenance.
+    (averages every log_every steps), val_losses (at the end), val_curve (every val_every steps
+    and at the end: {iteration, loss, <component>...}), train_seconds, provenance.
     Returns out_path. Raises ValueError for a bad config, a mismatched checkpoint, an empty
     dataset, a non-Sample item or a diverged (non-finite) loss.
     """
@@ -204,7 +211,7 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
         optimizer = torch.optim.AdamW(parameters, lr=config.lr, weight_decay=config.weight_decay)
 
         ckpt = checkpoint_path(out_path)
-        start, losses, train_seconds, resumed_from = 0, [], 0.0, []
+        start, losses, train_seconds, resumed_from, val_curve = 0, [], 0.0, [], []
         sums: dict[str, float] = {}  # the loss window being averaged, and its length
         window = 0
         if resume and ckpt.exists():
@@ -219,6 +226,7 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
             losses = list(saved.metadata.get("losses", []))
             train_seconds = float(saved.metadata.get("train_seconds", 0.0))
             resumed_from = list(saved.metadata.get("resumed_from", [])) + [start]
+            val_curve = list(saved.metadata.get("val_curve", []))
             sums = dict(saved.metadata.get("loss_window", {}).get("sums", {}))
             window = int(saved.metadata.get("loss_window", {}).get("count", 0))
             log.info("resuming %s from step %d of %d (%s)", preset, start, config.iterations, ckpt)
@@ -226,16 +234,24 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
         def save(step: int, final: bool) -> None:
             tensors = {MODEL_PREFIX + k: v for k, v in model.state_dict().items()}
             record = {**metadata, "iteration": step, "complete": final, "losses": losses,
-                      "train_seconds": train_seconds, "resumed_from": resumed_from}
+                      "train_seconds": train_seconds, "resumed_from": resumed_from, "val_curve": val_curve}
             if final:
-                record["val_losses"] = (_validation_losses(model, val_dataset, config, device)
-                                        if val_dataset is not None and len(val_dataset) else None)
+                record["val_losses"] = validate(step) if validating else None
                 record["provenance"] = provenance.collect(record["config"], config.seed, device)
                 save_model_file(out_path, "pretrained", tensors, record)
             else:
                 record["loss_window"] = {"sums": sums, "count": window}
                 optimizer_tensors, record["optimizer"] = optimizer_to_tensors(optimizer)
                 save_model_file(ckpt, "pretrained", {**tensors, **optimizer_tensors}, record)
+
+        validating = val_dataset is not None and len(val_dataset) > 0
+
+        def validate(step: int) -> dict[str, float]:
+            """Mean validation losses after `step` steps, also added to the curve."""
+            values = _validation_losses(model, val_dataset, config, device)
+            if not val_curve or val_curve[-1]["iteration"] != step:
+                val_curve.append({"iteration": step, **values})
+            return values
 
         order = EpochOrder(num_images, config.seed)
         bar = tqdm(total=config.iterations, initial=start, desc=f"pretrain {preset}", unit="step",
@@ -272,6 +288,8 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
                 bar.set_postfix(loss=f"{losses[-1]['loss']:.3f}")
                 sums, window = {}, 0
             bar.update(1)
+            if validating and config.val_every and done % config.val_every == 0 and done < config.iterations:
+                validate(done)
             if done % config.checkpoint_every == 0 and done < config.iterations:
                 save(done, final=False)
         bar.close()

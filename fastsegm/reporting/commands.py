@@ -64,6 +64,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "beside the depth-mask variant's table; docs/robot.md#ground-truth-from-depth)")
     report.add_argument("--contact-sheets", nargs="*", default=[], metavar="PNG",
                         help="PNGs of test predictions inside --out (`fastsegm contact-sheet`) to show")
+    report.add_argument("--pretrain-curve", default=None, metavar="CURVE_CSV",
+                        help="the run's pretrain_curve.csv (`fastsegm pretrain --curve-csv`): the pre-training "
+                             "section and figure")
     report.add_argument("--run", default=None, help="use only the rows whose meta.run is this")
     report.add_argument("--trials", type=int, default=None,
                         help="trials each configuration should have (default: the methods file's, else the "
@@ -108,7 +111,8 @@ def run_report(args: argparse.Namespace) -> int:
     report = build_report(collected, args.out, load_methods(args.methods), run=args.run, trials=args.trials,
                           claims_path=args.claims, published_path=args.published, tuning=args.tuning,
                           incremental=args.incremental, contact_sheets=args.contact_sheets,
-                          false_positives=args.false_positives, depth_masks=args.depth_masks)
+                          false_positives=args.false_positives, depth_masks=args.depth_masks,
+                          pretrain_curve=args.pretrain_curve)
     counts: dict[str, int] = {}
     for claim in report.claims:
         counts[claim.status] = counts.get(claim.status, 0) + 1

@@ -22,6 +22,7 @@ from fastsegm.reporting.claims import ClaimResult, evaluate_claims, load_claims_
 from fastsegm.reporting.collect import Collected
 from fastsegm.reporting.heads import heads_figure_records, heads_table, plot_heads
 from fastsegm.reporting.methods import PAPER_HEAD, MethodTable
+from fastsegm.reporting.pretrain_figure import pretrain_section
 from fastsegm.reporting.published import load_published, paper_dataset, paper_label, published_results
 from fastsegm.reporting.render import Table, to_csv, to_markdown, write_table
 from fastsegm.reporting.robot_tables import read_depth_summaries, read_false_positives, robot_tables
@@ -55,6 +56,7 @@ class Report:
     heads_table: Table | None = None     # the heads side by side (fastsegm.reporting.heads)
     heads_figure: list[str] = dataclasses.field(default_factory=list)  # png, pdf, data csv
     contact_sheets: list[str] = dataclasses.field(default_factory=list)  # PNGs, relative to out_dir
+    pretraining: list[str] = dataclasses.field(default_factory=list)  # report.md's pre-training section
 
 
 def _stream_n_B(spec: Mapping[str, Any]) -> int:
@@ -93,7 +95,8 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
                  incremental: list[str | os.PathLike] | tuple = (),
                  contact_sheets: list[str | os.PathLike] | tuple = (),
                  false_positives: list[str | os.PathLike] | tuple = (),
-                 depth_masks: list[str | os.PathLike] | tuple = ()) -> Report:
+                 depth_masks: list[str | os.PathLike] | tuple = (),
+                 pretrain_curve: str | os.PathLike | None = None) -> Report:
     """Compute the report of `collected` and write it under `out_dir`.
 
     methods: the methods file (labels, order, colours, roles, benchmark n_B, trials). run: the run's
@@ -103,7 +106,8 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     the run's incremental variants (their curves become a figure). contact_sheets: PNGs of test
     predictions (`fastsegm contact-sheet`) inside `out_dir`, shown as they are. false_positives: the
     false_positives.csv of the incremental runs; depth_masks: the depth_masks.json of the depth-mask
-    datasets (the robot setting's tables). Raises ValueError on bad input.
+    datasets (the robot setting's tables). pretrain_curve: the run's pretrain_curve.csv (the
+    pre-training section and figure; None: an imported network). Raises ValueError on bad input.
     """
     out = Path(out_dir)
     runs = join_runs(collected.metrics, collected.timings)
@@ -150,8 +154,10 @@ def build_report(collected: Collected, out_dir: str | os.PathLike, methods: Meth
     write_text(out / "claims.csv", to_csv(Table("claims", "", [], [], claim_rows)))
     files.append("claims.csv")
     sheets = [_inside(out, sheet) for sheet in contact_sheets]
+    pretraining, curve_files = pretrain_section(pretrain_curve, out / "figures", out)
+    files += curve_files
     report = Report(out, run, collected, methods, measured, published, claims, paper_claims, tables,
-                    tuned, timing_tables, figures, files, heads, heads_figure, sheets)
+                    tuned, timing_tables, figures, files, heads, heads_figure, sheets, pretraining)
     write_text(out / "report.md", render_report(report, spec))
     return report
 
@@ -285,6 +291,7 @@ def render_report(report: Report, spec: Mapping[str, Any]) -> str:
               "`benchmark_n_B` for the dataset, else the paper's n_B when it was run, else the largest.",
               "- std: population std (ddof = 0) over trials, in every table."]
     lines += conventions_text(report.collected.metrics) + [""]
+    lines += report.pretraining
 
     lines += ["## Tables", "",
               "Each table is also written as LaTeX in the style of the paper's venue (IEEE T-RO: booktabs "

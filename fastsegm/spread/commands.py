@@ -20,14 +20,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="the pre-training seed of each --results file")
     spread.add_argument("--out-csv", required=True, help="spread.csv to write")
     spread.add_argument("--out-md", required=True, help="spread.md to write")
+    spread.add_argument("--claims", nargs="+", metavar="CLAIMS_CSV",
+                        help="the report's claims.csv of each seed's run, in --pretrain-seeds order: each "
+                             "claim's status per seed, and whether it is the same for all, go to "
+                             "--out-claims-csv and to spread.md")
+    spread.add_argument("--out-claims-csv", help="spread_claims.csv to write (with --claims)")
     spread.set_defaults(func=run_spread)
 
 
 def run_spread(args: argparse.Namespace) -> int:
+    from fastsegm.spread.claims import claim_spreads, write_claims_csv
     from fastsegm.spread.compute import spread_of
     from fastsegm.spread.write import write_spread
 
+    if bool(args.claims) != bool(args.out_claims_csv):
+        raise ValueError("give --claims and --out-claims-csv together")
     spreads = spread_of(args.results, args.pretrain_seeds)
-    write_spread(spreads, args.pretrain_seeds, args.results, args.out_csv, args.out_md)
-    print(f"wrote {args.out_csv} ({len(spreads)} rows) and {args.out_md}")
+    claims = claim_spreads(args.claims, args.pretrain_seeds) if args.claims else []
+    write_spread(spreads, args.pretrain_seeds, args.results, args.out_csv, args.out_md, claims)
+    if args.claims:
+        write_claims_csv(claims, args.pretrain_seeds, args.out_claims_csv)
+    print(f"wrote {args.out_csv} ({len(spreads)} rows) and {args.out_md}"
+          + (f"; {args.out_claims_csv}: {sum(c.stable is False for c in claims)} of {len(claims)} claims "
+             f"decided differently by the seeds, {sum(c.stable is None for c in claims)} not decided by every "
+             "seed" if args.claims else ""))
     return 0

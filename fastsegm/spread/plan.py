@@ -1,14 +1,18 @@
 """What the `spread` target runs: the workflow's grid once per pre-training seed (torch-free).
 
 With one seed (the default: `pretrain.seed`) the spread reads the run's own results.csv, so it
-is the spread across trials of the run as it is. With several (`spread.pretrain_seeds`), each
+is the spread across trials of the run as it is. With several (`spread.pretrain_seeds`), the
+run's own pre-training seed, when it is one of them, is the run itself (its results and its
+claims, as `rule all` makes them: no second copy of the most expensive grid), and every other
 seed s is an ordinary run of the workflow named `{run}_p{s}` (results/{run}_p{s}/): the config
 with `pretrain.seed: s`, restricted to `spread.methods` and `spread.variants`. An ordinary run
 rather than a folder inside results/{run}/ because then every file of a seed's grid is named by
 the same Plan code as any run's, the DAG instantiates the whole workflow per seed as a Snakemake
 module (workflow/rules/spread.smk), and the main run's folder and `rule all` are untouched.
 Each seed's run synthesises its own copy of the data (the same seed, hence the same images):
-cheap at the synthetic scales, and it keeps a seed's run self-contained.
+cheap at the synthetic scales, and it keeps a seed's run self-contained. Each seed's run also
+decides the claims (its report's claims.csv), so the spread says which verdicts change with the
+pre-trained network.
 """
 
 from __future__ import annotations
@@ -55,8 +59,18 @@ class SpreadPlan:
         return len(self.seeds) > 1
 
     # -- the runs of the seeds -----------------------------------------------------------------
+    @property
+    def own_seed(self) -> int:
+        """The run's own pre-training seed (`pretrain.seed`): that seed's grid is the run itself."""
+        return int(self.plan.config["pretrain"]["seed"])
+
+    @property
+    def module_seeds(self) -> list[int]:
+        """The seeds whose grid is a run of its own (a Snakemake module): all but the run's own."""
+        return [seed for seed in self.seeds if seed != self.own_seed] if self.several else []
+
     def run_name(self, seed: int) -> str:
-        return f"{self.plan.run}_p{seed}" if self.several else self.plan.run
+        return f"{self.plan.run}_p{seed}" if seed in self.module_seeds else self.plan.run
 
     def module_name(self, seed: int) -> str:
         """The Snakemake module of a seed's grid; its rules are named `{module}_{rule}`."""
@@ -66,8 +80,9 @@ class SpreadPlan:
         """The workflow config of seed `seed`'s run: the plan's checked config with its run name,
         its pre-training seed, only the spread's methods and variants, and a single-seed spread
         section (so that its own Snakefile declares no modules of its own)."""
-        if not self.several:
-            raise PlanError("config key spread.pretrain_seeds: one seed; the spread reads the run itself")
+        if seed not in self.module_seeds:
+            raise PlanError(f"config key spread.pretrain_seeds: seed {seed} is the run's own pre-training seed "
+                            "(or the only one); the spread reads the run itself")
         config = copy.deepcopy(self.plan.config)
         keep = set(self.methods)
         config["run"] = self.run_name(seed)
@@ -83,16 +98,21 @@ class SpreadPlan:
 
     @cached_property
     def seed_plans(self) -> dict[int, "Plan"]:
-        """The Plan of each seed's run, in `seeds` order (the plan itself when there is one seed)."""
+        """The Plan of each seed's run, in `seeds` order (the plan itself for its own seed or when
+        there is one seed)."""
         from fastsegm.plan import Plan
 
-        if not self.several:
-            return {self.seeds[0]: self.plan}
-        return {seed: Plan(self.seed_config(seed)) for seed in self.seeds}
+        return {seed: Plan(self.seed_config(seed)) if seed in self.module_seeds else self.plan
+                for seed in self.seeds}
 
     def results_files(self) -> list[str]:
         """The results.csv of each seed, in `seeds` order: what the spread reads."""
         return [plan.results_csv for plan in self.seed_plans.values()]
+
+    def claims_files(self) -> list[str]:
+        """The claims.csv of each seed's report, in `seeds` order (with several seeds: which
+        verdicts hold for every pre-trained network). Empty with one seed: the run's report has them."""
+        return [plan.claims_csv for plan in self.seed_plans.values()] if self.several else []
 
     # -- the spread's own files ----------------------------------------------------------------
     @property
@@ -102,3 +122,8 @@ class SpreadPlan:
     @property
     def md(self) -> str:
         return f"{self.plan.root}/spread.md"
+
+    @property
+    def claims_csv(self) -> str:
+        """Each claim's status under each seed and whether it is the same for all."""
+        return f"{self.plan.root}/spread_claims.csv"

@@ -9,6 +9,7 @@ from typing import Any, Sequence
 
 from fastsegm.atomic import write_text
 from fastsegm.reporting.collect import METRIC_KEYS
+from fastsegm.spread.claims import ClaimSpread, claims_md_lines
 from fastsegm.spread.compute import SPREAD_COLUMNS, Spread, is_missing
 
 #: Decimals of the mAPs (percent) in both files: far below any spread worth reading.
@@ -36,14 +37,23 @@ def _number(value: float | None) -> str:
     return "—" if is_missing(value) else f"{value:.2f}"
 
 
-def spread_md_text(spreads: Sequence[Spread], seeds: Sequence[int], sources: Sequence[str]) -> str:
-    """A table per dataset: a row per configuration, a cell per mAP `mean ± seeds (trials)`."""
+def spread_md_text(spreads: Sequence[Spread], seeds: Sequence[int], sources: Sequence[str],
+                   claims: Sequence[ClaimSpread] = ()) -> str:
+    """A table per dataset: a row per configuration, a cell per mAP `mean ± seeds (trials)`; then,
+    given the seeds' claim verdicts, the claims table (`fastsegm.spread.claims`). The tables show
+    the configurations every seed measured; spread.csv has the others too (a run's own seed is the
+    whole run, the other seeds only the spread's methods and variants)."""
+    partial = {tuple(s.config.values()) for s in spreads if s.n_seeds < len(seeds)}
+    spreads = [s for s in spreads if s.n_seeds == len(seeds)]
     lines = [f"# Spread across pre-training seeds {', '.join(str(s) for s in seeds)}", "",
              "Each cell: mean over seeds of the seed's trial mean ± the sample std of those means across "
              "pre-training seeds (in brackets: the mean within-seed sample std across trials); — where "
              "there is one seed / one trial. Seeds × trials in the last column. From "
              + ", ".join(f"`{s}`" for s in sources) + "; every statistic, with min and max, in spread.csv "
-             "(docs/workflow.md, section \"Spread across pre-training seeds\").", ""]
+             "(docs/workflow.md, section \"Spread across pre-training seeds\")"
+             + (f", with {len(partial)} more configuration{'' if len(partial) == 1 else 's'} that only some "
+                "seeds measured" if partial else "")
+             + ".", ""]
     rows: dict[str, dict[tuple, dict[str, Spread]]] = {}
     for spread in spreads:
         key = tuple(spread.config[k] for k in ("method", "head", "variant", "model"))
@@ -60,11 +70,14 @@ def spread_md_text(spreads: Sequence[Spread], seeds: Sequence[int], sources: Seq
             lines.append(f"| {name} | {variant or 'base'} | {model} | " + " | ".join(shown)
                          + f" | {len(next(iter(cells.values())).by_seed)} × {trials} |")
         lines.append("")
+    if claims:
+        lines += claims_md_lines(claims, seeds)
     return "\n".join(lines)
 
 
 def write_spread(spreads: Sequence[Spread], seeds: Sequence[int], sources: Sequence[str],
-                 out_csv: str | os.PathLike, out_md: str | os.PathLike) -> None:
+                 out_csv: str | os.PathLike, out_md: str | os.PathLike,
+                 claims: Sequence[ClaimSpread] = ()) -> None:
     """Both files, each written atomically (a half-written table never looks done to Snakemake)."""
     write_text(out_csv, spread_csv_text(spreads))
-    write_text(out_md, spread_md_text(spreads, seeds, [str(s) for s in sources]))
+    write_text(out_md, spread_md_text(spreads, seeds, [str(s) for s in sources], claims))

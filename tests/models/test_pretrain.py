@@ -68,6 +68,28 @@ def test_interrupted_run_resumes_from_its_checkpoint_and_matches_an_uninterrupte
         assert torch.equal(resumed.tensors[name], value), name
 
 
+def test_the_validation_curve_leaves_training_as_it_is_and_survives_a_resume(shapes, tmp_path):
+    run = dict(iterations=9, checkpoint_every=4, log_every=3, **MICRO_RUN)
+    plain = load_model_file(pretrain("tiny_c4", shapes, 4, tmp_path / "plain.pt", **run))
+    out = tmp_path / "curve.pt"
+    with pytest.raises(KeyboardInterrupt):  # killed in step 6, after the checkpoint and validation at 4
+        pretrain("tiny_c4", Interrupting(shapes, 2 * 5 + 1), 4, out, val_dataset=shapes,
+                 val_every=2, **run)
+    curved = load_model_file(pretrain("tiny_c4", shapes, 4, out, val_dataset=shapes, val_every=2, **run))
+    assert curved.metadata["resumed_from"] == [4]
+    # Validation every 2 steps and at the end, the end being the file's val_losses.
+    curve = curved.metadata["val_curve"]
+    assert [point["iteration"] for point in curve] == [2, 4, 6, 8, 9]
+    assert curve[-1] == {"iteration": 9, **curved.metadata["val_losses"]}
+    assert all(math.isfinite(point["loss"]) and "loss_mask" in point for point in curve)
+    # Validation draws nothing the steps draw: the same losses and weights as without it.
+    assert curved.metadata["losses"] == plain.metadata["losses"]
+    for name, value in plain.tensors.items():
+        assert torch.equal(curved.tensors[name], value), name
+    with pytest.raises(ValueError, match="val_every must be >= 1 or null"):
+        PretrainConfig(val_every=0)
+
+
 def test_a_checkpoint_of_another_run_is_refused_unless_resume_is_off(shapes, tmp_path):
     out = tmp_path / "c.pt"
     with pytest.raises(KeyboardInterrupt):

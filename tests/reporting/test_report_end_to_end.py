@@ -189,3 +189,27 @@ def test_report_md_shows_every_figure_of_every_dataset(paper_report):
     assert sum(float(r["seconds_mean"]) for r in ours) == pytest.approx(833.0)
     latex = (root / "out" / "tables" / "tab1_benchmark_ycbv.tex").read_text()
     assert r"\toprule" in latex and r"$83.06 \pm 0.92$" in latex
+
+
+def test_the_pre_training_section_shows_the_curve_and_its_plateau(tmp_path):
+    from fastsegm.models.pretrain_curve import write_curve_csv
+    from fastsegm.provenance import RunMeta
+    from reporting_fakes import metrics_file, tables_of
+
+    metrics_file(tmp_path / "results", RunMeta(run="micro", dataset="synth_ycbv", method="ours", trial=0, n_B=3),
+                 {"mAP50_segm": 12.5})
+    curve = tmp_path / "pretrain_curve.csv"
+    # Validation 1.2 at step 150, 1.0 at step 200 (a 16.7 % fall): still falling.
+    write_curve_csv(curve, {"losses": [{"iteration": 10 * (i + 1), "loss": 2.0 - 0.005 * i} for i in range(20)],
+                            "val_curve": [{"iteration": 100, "loss": 1.5}, {"iteration": 150, "loss": 1.2},
+                                          {"iteration": 200, "loss": 1.0}]})
+    report = build_report(tables_of(tmp_path / "results"), tmp_path / "out", paper_methods(tmp_path),
+                          pretrain_curve=curve)
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "## Pre-training" in text and "![pre-training curve](figures/pretrain_curve.png)" in text
+    assert "- val loss 1.200 at step 150 -> 1.000 at step 200 (+16.7 % fall over the last 25 % of the steps): " \
+           "still falling" in text
+    assert "figures/pretrain_curve.png" in report.files and (tmp_path / "out" / "figures" / "pretrain_curve.png").is_file()
+    # An imported network has no curve: the section says so.
+    build_report(tables_of(tmp_path / "results"), tmp_path / "imported", paper_methods(tmp_path))
+    assert "No pre-training curve: the FEATURE-TASK network was imported" in (tmp_path / "imported" / "report.md").read_text()

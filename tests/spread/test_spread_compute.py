@@ -125,3 +125,13 @@ def test_the_command_writes_both_files(tmp_path, capsys):
     assert "## synth_ycbv" in md
     assert "| ours | base | model_nB10 | 56.67 ± 5.03 (1.67) | 46.67 ± 5.03 (1.67) |" in md
     assert "| store_features | base | model | 43.00 ± 3.00 (—) |" in md and md.rstrip().endswith("| 3 × 1 |")
+
+
+def test_the_tables_show_what_every_seed_measured(tmp_path):
+    """A run's own seed is the whole run: its extra configurations stay in spread.csv, not in the tables."""
+    from fastsegm.spread.write import spread_md_text
+
+    spreads = spread_of(_seed_files(tmp_path, ho3d_only_seed0=True), [0, 1, 2])
+    md = spread_md_text(spreads, [0, 1, 2], ["a.csv", "b.csv", "c.csv"])
+    assert "## synth_ho3d" not in md and "## synth_ycbv" in md
+    assert "with 1 more configuration that only some seeds measured" in md

@@ -7,18 +7,23 @@ import csv
 from .conftest import copy_workflow, planned_jobs
 
 
-def test_the_spread_target_plans_a_pretraining_per_seed(tmp_path):
+def test_the_spread_target_plans_a_pretraining_per_other_seed(tmp_path):
     workdir = copy_workflow(tmp_path / "spread")
     jobs = planned_jobs(workdir, "spread")
-    for seed in (0, 1, 2):
+    for seed in (1, 2):
         assert jobs[f"pretrain_seed{seed}_pretrain_feature_model"] == 1
         assert jobs[f"pretrain_seed{seed}_tabulate_results"] == 1
+        assert jobs[f"pretrain_seed{seed}_render_report"] == 1  # its claims.csv
         assert jobs[f"pretrain_seed{seed}_train_method_synth_ycbv_ours_base"] == 3
+        assert jobs[f"pretrain_seed{seed}_train_method_synth_ycbv_oos_base"] == 3
         assert jobs[f"pretrain_seed{seed}_finetune_baseline_synth_ho3d_full_base"] == 3
+        assert not [name for name in jobs if name.startswith(f"pretrain_seed{seed}_")
+                    and ("store_features" in name or "no_shuffle" in name or "budgets" in name)]
     assert jobs["spread"] == 1
-    # Only the seeds' runs: nothing of the tiny run itself, no report, no method outside the subset.
-    assert not [name for name in jobs if name != "spread" and not name.startswith("pretrain_seed")]
-    assert not [name for name in jobs if "ours_serial" in name or "oos" in name or "render_report" in name]
+    # Seed 0 is the tiny run itself: its own jobs (rule all's, before its report), no module of its own.
+    assert not [name for name in jobs if name.startswith("pretrain_seed0_")]
+    assert jobs["pretrain_feature_model"] == 1 and jobs["render_report"] == 1
+    assert jobs["finetune_baseline_synth_ycbv_store_features_base"] == 1
     assert not (workdir / "results").exists()
 
 

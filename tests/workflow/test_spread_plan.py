@@ -22,25 +22,45 @@ def tiny() -> Plan:
     return Plan(_config("default"))
 
 
-def test_the_tiny_spread_runs_ours_and_the_baselines_once_per_seed(tiny):
+def test_the_tiny_spread_is_the_run_itself_and_a_run_per_other_seed(tiny):
     spread = tiny.spread
     assert spread.seeds == [0, 1, 2] and spread.several
-    assert spread.results_files() == [f"results/tiny_p{s}/results.csv" for s in (0, 1, 2)]
-    assert (spread.csv, spread.md) == ("results/tiny/spread.csv", "results/tiny/spread.md")
-    for seed, plan in spread.seed_plans.items():
+    # Seed 0 is the run's own pre-training seed: the run itself, no module.
+    assert spread.own_seed == 0 and spread.module_seeds == [1, 2]
+    assert spread.seed_plans[0] is tiny and spread.run_name(0) == "tiny"
+    assert spread.results_files() == ["results/tiny/results.csv", "results/tiny_p1/results.csv",
+                                      "results/tiny_p2/results.csv"]
+    assert spread.claims_files() == ["paper_figures/tiny/claims.csv", "paper_figures/tiny_p1/claims.csv",
+                                     "paper_figures/tiny_p2/claims.csv"]
+    assert (spread.csv, spread.md, spread.claims_csv) == (
+        "results/tiny/spread.csv", "results/tiny/spread.md", "results/tiny/spread_claims.csv")
+    with pytest.raises(PlanError, match="seed 0 is the run's own pre-training seed"):
+        spread.seed_config(0)
+    for seed in (1, 2):
+        plan = spread.seed_plans[seed]
         assert plan.run == f"tiny_p{seed}" and plan.config["pretrain"]["seed"] == seed
         assert plan.feature_model == f"results/tiny_p{seed}/models/feature_model.pt"
-        assert list(plan.methods) == ["ours", "full", "output_layers", "store_features"]
-        # Base configurations only: no ablation, no budget curve; the tuning of Ours is kept.
+        # The methods that decide claims 1-4.
+        assert list(plan.methods) == ["ours", "ours_serial", "oos", "full", "output_layers"]
+        # Base configurations only: no ablation, no budget curve; the methods' tuning is kept.
         assert {run.variant for run in plan.training_runs} == {"base"}
-        assert plan.config["tuning"]["methods"] == ["ours"]
+        assert plan.config["tuning"]["methods"] == ["ours", "ours_serial", "oos"]
         assert all(run.folder.startswith(f"results/tiny_p{seed}/") for run in plan.training_runs)
         # A seed's run is a single-seed run: its own Snakefile declares no modules.
         assert not plan.spread.several and plan.spread.results_files() == [plan.results_csv]
+        assert plan.spread.module_seeds == [] and plan.spread.claims_files() == []
     # Everything but the run name and the pre-training seed is the tiny run's.
     seed1 = spread.seed_plans[1]
     assert seed1.method_settings("synth_ycbv", "full") == tiny.method_settings("synth_ycbv", "full")
     assert seed1.config["trials"] == tiny.config["trials"] and seed1.config["seed"] == tiny.config["seed"]
+
+
+def test_seeds_without_the_runs_own_are_all_runs_of_their_own():
+    config = _config("default")
+    config["spread"]["pretrain_seeds"] = [3, 4]
+    spread = Plan(config).spread
+    assert spread.module_seeds == [3, 4]
+    assert spread.results_files() == ["results/tiny_p3/results.csv", "results/tiny_p4/results.csv"]
 
 
 def test_the_spread_is_not_part_of_rule_all_and_leaves_it_unchanged(tiny):
@@ -55,7 +75,8 @@ def test_the_spread_is_not_part_of_rule_all_and_leaves_it_unchanged(tiny):
 def test_one_seed_reads_the_run_itself():
     micro = Plan(_config("micro"))
     assert micro.spread.seeds == [micro.config["pretrain"]["seed"]] and not micro.spread.several
-    assert micro.spread.results_files() == [micro.results_csv]
+    assert micro.spread.results_files() == [micro.results_csv] and micro.spread.claims_files() == []
+    assert micro.spread.module_seeds == [] and micro.spread.run_name(micro.spread.seeds[0]) == micro.run
     assert micro.spread.csv == f"{micro.root}/spread.csv"
 
 

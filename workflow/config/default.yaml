@@ -25,6 +25,9 @@ pretrain:
     # The network's own setting, so the kernel heads and the fine-tuned baselines on it keep as
     # many (docs/method.md#departures).
     preset_options: {box_detections_per_img: 30}
+    # The learning curve (results/tiny/models/pretrain_curve.csv, a figure of the report): the
+    # validation losses on the 40 val images every 100 steps, outside the training clock.
+    val_every: 100
 
 # Torch threads per job: one per job lets Snakemake run two jobs side by side on 2 cores.
 threads: {pretrain: 2, train: 1, finetune: 1, predict: 1}
@@ -148,11 +151,13 @@ baseline_settings:
   checkpoint_every: 100
 
 # The spread benchmark, `snakemake --cores 2 spread` (never part of `rule all`): tiny_c4
-# pre-trained with each seed, Ours and the baselines trained on each network as runs tiny_p0,
-# tiny_p1, tiny_p2 (results/tiny_p{s}/), then every mAP's spread across pre-training seeds and
-# across trials in results/tiny/spread.csv and spread.md (docs/workflow.md). The base
-# configurations only: the ablations and budget curves would double its cost.
+# pre-trained with each seed, Ours and the baselines trained on each network, then every mAP's
+# spread across pre-training seeds and across trials, and each claim's verdict under each seed, in
+# results/tiny/spread.csv, spread_claims.csv and spread.md (docs/workflow.md). Seed 0 is this run
+# itself (pretrain.seed); seeds 1 and 2 are runs tiny_p1, tiny_p2 (results/tiny_p{s}/) of the
+# methods that decide claims 1-4, in their base configurations: store features trains what output
+# layers trains, and the ablations and budget curves would double the cost.
 spread:
   pretrain_seeds: [0, 1, 2]
-  methods: [ours, full, output_layers, store_features]
+  methods: [ours, ours_serial, oos, full, output_layers]
   variants: []

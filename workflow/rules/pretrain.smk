@@ -43,8 +43,10 @@ else:
         input:
             settings=f"{R}/models/pretrain_settings.yaml",
             train=split_file(SETTINGS["feature_dataset"], "train"),
+            val=split_file(SETTINGS["feature_dataset"], "val"),
         output:
-            PLAN.feature_model,
+            model=PLAN.feature_model,
+            curve=PLAN.pretrain_curve,
         params:
             preset=SETTINGS["pretrain"]["preset"],
             dataset=SETTINGS["feature_dataset"],
@@ -61,8 +63,8 @@ else:
             gpu=GPU,
         shell:
             "fastsegm pretrain --preset {params.preset} --dataset {params.dataset} --root {params.root}"
-            " --train-split {input.train} --config {input.settings} --seed {params.seed} --out {output}"
-            " --threads {threads} " + DEVICE + " > {log} 2>&1"
+            " --train-split {input.train} --val-split {input.val} --config {input.settings} --seed {params.seed}"
+            " --out {output.model} --curve-csv {output.curve} --threads {threads} " + DEVICE + " > {log} 2>&1"
 
 
 rule make_random_init:

@@ -74,6 +74,7 @@ rule render_report:
         false_positives=PLAN.false_positive_files(),
         depth=[PLAN.depth_root(d) for d in PLAN.depth_targets()],
         sheets=[PLAN.contact_sheet_file(d) for d in PLAN.targets] if SETTINGS["contact_sheet"] else [],
+        curve=PLAN.pretrain_curve or [],
     output:
         report(f"{FIG}/report.md", caption="../report/report.rst", category="Report"),
         f"{FIG}/claims.csv",
@@ -87,6 +88,8 @@ rule render_report:
                 labels={"dataset": d}) for d in PLAN.targets],
         [report(f"{FIG}/figures/incremental_{d}.png", caption="../report/incremental.rst",
                 category="Taught object by object", labels={"dataset": d}) for d in PLAN.incremental_targets()],
+        [report(f"{FIG}/figures/pretrain_curve.png", caption="../report/pretrain_curve.rst",
+                category="Pre-training")] if PLAN.pretrain_curve else [],
         report(directory(f"{FIG}/tables"), patterns=["{name}.csv"], caption="../report/tables.rst",
                category="Tables"),
         report(directory(f"{FIG}/timings"), patterns=["{name}.csv"], caption="../report/timings.rst",
@@ -107,4 +110,5 @@ rule render_report:
         " --methods {input.methods} --provenance {input.provenance} --tuning {input.tuning}"
         " --incremental {input.incremental} --false-positives {input.false_positives}"
         " --depth-masks {params.depth} --contact-sheets {input.sheets}"
+        + (" --pretrain-curve {input.curve}" if PLAN.pretrain_curve else "") +
         " --out {params.out} > {log} 2>&1"

@@ -1,13 +1,14 @@
 # The spread of every mAP across pre-training seeds and across trials: `snakemake --cores 2 spread`
 # (never part of `rule all`; docs/workflow.md, "Spread across pre-training seeds").
-# With several spread.pretrain_seeds, the whole workflow is instantiated once per seed as a
-# Snakemake module: run {run}_p{s}, its config made by fastsegm.spread.plan (that seed, the
-# spread's methods and variants, a single-seed spread section, so a module declares no modules of
-# its own). Its rules are named pretrain_seed{s}_{rule}; its `all` and `spread` are left out.
+# With several spread.pretrain_seeds, the run's own pre-training seed is the run itself (its
+# results.csv and its report's claims.csv), and the whole workflow is instantiated once per other
+# seed as a Snakemake module: run {run}_p{s}, its config made by fastsegm.spread.plan (that seed,
+# the spread's methods and variants, a single-seed spread section, so a module declares no modules
+# of its own). Its rules are named pretrain_seed{s}_{rule}; its `all` and `spread` are left out.
 SPREAD = PLAN.spread
 
 if SPREAD.several:
-    for _seed in SPREAD.seeds:
+    for _seed in SPREAD.module_seeds:
         _spread_module = SPREAD.module_name(_seed)
         _spread_prefix = f"{_spread_module}_"
 
@@ -25,12 +26,16 @@ if SPREAD.several:
 
 rule spread:
     input:
-        SPREAD.results_files(),
+        results=SPREAD.results_files(),
+        claims=SPREAD.claims_files(),
     output:
         csv=SPREAD.csv,
         md=SPREAD.md,
+        **({"claims": SPREAD.claims_csv} if SPREAD.several else {}),
     params:
         seeds=" ".join(str(s) for s in SPREAD.seeds),
+        claims=f"--claims {' '.join(SPREAD.claims_files())} --out-claims-csv {SPREAD.claims_csv}"
+        if SPREAD.several else "",
     log:
         f"{R}/logs/spread.log",
     threads: 1
@@ -38,5 +43,5 @@ rule spread:
         mem_mb=1000,
         runtime=5,
     shell:
-        "fastsegm spread --results {input} --pretrain-seeds {params.seeds} --out-csv {output.csv}"
-        " --out-md {output.md} > {log} 2>&1"
+        "fastsegm spread --results {input.results} --pretrain-seeds {params.seeds} --out-csv {output.csv}"
+        " --out-md {output.md} {params.claims} > {log} 2>&1"

@@ -219,6 +219,7 @@ properties:
           hflip: {type: boolean, description: "Random horizontal flips of the FEATURE-TASK images (default true)."}
           checkpoint_every: {$ref: "#/$defs/positive_int", description: "Steps between resumable checkpoints (default 100)."}
           log_every: {$ref: "#/$defs/positive_int", description: "Steps between loss records (default 10)."}
+          val_every: {type: [integer, "null"], minimum: 1, description: "Steps between validation-loss records on the FEATURE-TASK val split, the learning curve of pretrain_curve.csv (default null - at the end only)."}
           preset_options: {type: object, description: Options of the preset builder (widths, samplers).}
   methods:
     type: object
