@@ -108,16 +108,14 @@ protocol_settings:
 # sigma / lambda per module, for each method on its own proposals, on the validation split.
 tuning:
   enabled: true
-  # The FALKON methods. The other heads train with their defaults here (docs/heads.md): tuning them
-  # too (add them here; their grids are below) cost a tiny run 378 s of job time (four jobs of
-  # 52-136 s, about 3 minutes of wall on 2 cores; 2026-12-20).
-  methods: [ours, ours_serial, oos]
+  # Every kernel-head method, the other heads too: each on its own proposals and with its own
+  # parameters (the FALKON methods: sigma below; ridge and the memory bank: their grids below).
+  methods: [ours, ours_serial, oos, ours_ridge, ours_memory_bank]
   # Three widths per module, one lambda: in the earlier 4 x 3 sigma x lambda grid of this scale
   # lambda mattered far less than sigma, and each grid point costs a fit and a validation pass.
   sigma: [5, 10, 20]
   lambda: [1.0e-3]
-  # The other heads' own parameters, for when they are tuned (two values each; three cost a
-  # memory-bank tuning job 114 s).
+  # The other heads' own parameters (two values each; three cost a memory-bank tuning job 114 s).
   grids:
     ridge: {penalty: [1.0e-3, 1.0]}
     memory_bank: {top_k: [1, 10]}
