@@ -231,6 +231,15 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
             window = int(saved.metadata.get("loss_window", {}).get("count", 0))
             log.info("resuming %s from step %d of %d (%s)", preset, start, config.iterations, ckpt)
 
+        validating = val_dataset is not None and len(val_dataset) > 0
+
+        def validate(step: int) -> dict[str, float]:
+            """Mean validation losses after `step` steps, also added to the curve."""
+            values = _validation_losses(model, val_dataset, config, device)
+            if not val_curve or val_curve[-1]["iteration"] != step:
+                val_curve.append({"iteration": step, **values})
+            return values
+
         def save(step: int, final: bool) -> None:
             tensors = {MODEL_PREFIX + k: v for k, v in model.state_dict().items()}
             record = {**metadata, "iteration": step, "complete": final, "losses": losses,
@@ -243,15 +252,6 @@ def pretrain(preset: str, dataset: Any, num_classes: int, out_path: str | os.Pat
                 record["loss_window"] = {"sums": sums, "count": window}
                 optimizer_tensors, record["optimizer"] = optimizer_to_tensors(optimizer)
                 save_model_file(ckpt, "pretrained", {**tensors, **optimizer_tensors}, record)
-
-        validating = val_dataset is not None and len(val_dataset) > 0
-
-        def validate(step: int) -> dict[str, float]:
-            """Mean validation losses after `step` steps, also added to the curve."""
-            values = _validation_losses(model, val_dataset, config, device)
-            if not val_curve or val_curve[-1]["iteration"] != step:
-                val_curve.append({"iteration": step, **values})
-            return values
 
         order = EpochOrder(num_images, config.seed)
         bar = tqdm(total=config.iterations, initial=start, desc=f"pretrain {preset}", unit="step",
