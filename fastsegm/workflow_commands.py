@@ -1,9 +1,10 @@
-"""The small steps only the workflow needs: `write-settings`, `provenance`, `plan`.
+"""The small steps only the workflow needs: `write-settings`, `provenance`, `plan`, `job-times`.
 
 `write-settings` turns a JSON value the DAG resolved from its config (one method's settings, the
 report's methods table) into a YAML file a later step reads with `--config`; the DAG passes the
 JSON as a rule parameter, so a changed value re-runs exactly the jobs that read it. `provenance`
-records what produced a run. `plan` prints the grid a config expands to.
+records what produced a run. `plan` prints the grid a config expands to. `job-times` sums a
+finished run's benchmark files per rule: where its time went.
 """
 
 from __future__ import annotations
@@ -37,6 +38,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     plan.add_argument("--config", action="append", required=True, metavar="YAML",
                       help="workflow config file; repeat to merge, later files winning")
     plan.set_defaults(func=run_plan)
+
+    times = subparsers.add_parser(
+        "job-times", help="a finished run's time per rule, from its Snakemake benchmark files",
+        description="Read every benchmark file under --benchmarks (results/{run}/benchmarks/: "
+                    "{rule}.tsv or {rule}/{job}.tsv) and print, per rule, the jobs, the median and the "
+                    "largest job's wall seconds, the sums of wall and CPU seconds and the largest memory, "
+                    "costliest first (docs/workflow.md#jobs).")
+    times.add_argument("--benchmarks", required=True, metavar="DIR", help="a run's benchmarks folder")
+    times.add_argument("--out-csv", help="also write the rows to this CSV")
+    times.set_defaults(func=run_job_times)
 
 
 def _json_object(text: str, flag: str) -> dict:
@@ -81,4 +92,14 @@ def run_plan(args: argparse.Namespace) -> int:
         print(f"{run.dataset}\t{run.method}\t{run.variant}\ttrial{run.trial}\tseed {run.seed}\t"
               f"{','.join(run.models)}")
     print(f"{len(plan.training_runs)} training folders, {len(plan.metrics_files())} models")
+    return 0
+
+
+def run_job_times(args: argparse.Namespace) -> int:
+    from fastsegm.job_times import job_times, job_times_text, write_job_times
+
+    rows = job_times(args.benchmarks)
+    if args.out_csv:
+        write_job_times(rows, args.out_csv)
+    print(job_times_text(rows))
     return 0
