@@ -96,11 +96,13 @@ class ReportFiles:
         return f"{self.figures}/claims.csv"
 
     def report_files(self) -> list[str]:
-        """The report's files the DAG declares: report.md, the claims and each dataset's figures."""
+        """The report's files the DAG declares: report.md, the claims, each dataset's figures, the
+        contact sheets and the pre-training curve."""
         sheets = [self.contact_sheet_file(d) for d in self.targets] if self.config["contact_sheet"] else []
+        curve = [f"{self.figures}/figures/pretrain_curve.png"] if self.pretrain_curve else []
         return ([f"{self.figures}/report.md", self.claims_csv]
                 + [f"{self.figures}/figures/{kind}_{d}.png" for d in self.targets for kind in self.figure_kinds(d)]
-                + sheets)
+                + sheets + curve)
 
     def contact_sheet_predictions(self, dataset: str) -> dict[str, str]:
         """The predictions the contact sheet of `dataset` draws: method label -> the COCO results

@@ -38,6 +38,9 @@ def test_every_rule_runs_and_the_report_is_built(micro_run):
         assert stage in stages, stage
     report = (workdir / plan.figures / "report.md").read_text()
     assert "## Claims" in report and not any(name in report for name in ABSENT_DOCUMENTS)
+    # The pre-training curve: the training windows and, at the end, the validation losses.
+    curve = list(csv.DictReader((workdir / plan.pretrain_curve).open()))
+    assert {r["split"] for r in curve} == {"train", "val"} and "## Pre-training" in report
 
 
 def test_a_second_run_does_nothing(micro_run):
