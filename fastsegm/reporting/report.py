@@ -216,7 +216,10 @@ def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
              "A check that one method's mAP is higher (or lower) than another's also needs their bootstrap 95 % "
              "intervals over test images to be disjoint, where the files carry intervals (docs/evaluation.md); "
              "the numbers say which way each was decided. "
-             "The last column gives the verdict of the same checks on the paper's numbers of the real counterpart.", ""]
+             "The last column gives the verdict of the same checks on the paper's numbers of the real counterpart. "
+             "Whether a verdict survives another pre-trained network is what `snakemake --cores 2 spread` asks "
+             "(spread_claims.csv); docs/claims.md#at-the-tiny-scale-across-pre-trained-networks has the tiny "
+             "scale's answer: which verdicts change with the network, and why the stable ones fail there.", ""]
     for claim in spec["claims"]:
         lines.append(f"- **Claim {claim['id']}.** {claim['text']}")
     for dataset in sorted({c.dataset for c in report.claims}):
