@@ -37,10 +37,11 @@ methods:
   ours:           {protocol: ours, head: falkon, label: Ours, color: "#d62728"}
   ours_serial:    {protocol: ours_serial, head: falkon, label: Ours Serial, color: "#ff7f0e"}
   oos:            {protocol: oos, head: falkon, label: O-OS, color: "#9467bd"}
-  # Ours with other heads on the same features (docs/heads.md): the heads table and figure. No
-  # claim uses them, and a tiny run must fit CI's 90 minutes: one trial each.
-  ours_ridge:       {protocol: ours, head: ridge, label: Ours (ridge), color: "#8c564b", trials: 1}
-  ours_memory_bank: {protocol: ours, head: memory_bank, label: Ours (memory bank), color: "#e377c2", trials: 1}
+  # Ours with other heads on the same features (docs/heads.md): the heads table and figure, three
+  # trials like FALKON's rows (no claim uses them; at the benchmark n_B only, a trial costs about
+  # 10 s of training and prediction each).
+  ours_ridge:       {protocol: ours, head: ridge, label: Ours (ridge), color: "#8c564b"}
+  ours_memory_bank: {protocol: ours, head: memory_bank, label: Ours (memory bank), color: "#e377c2"}
   full:           {baseline: full, label: Mask R-CNN (full), color: "#1f77b4"}
   output_layers:  {baseline: output_layers, label: Mask R-CNN (output layers), color: "#2ca02c"}
   # Store features trains what output layers trains, from stored maps (the same numbers, less
