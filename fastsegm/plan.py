@@ -119,6 +119,16 @@ class Plan(ReportFiles):
                 raise PlanError(f"config key tuning.methods: {name!r} is not a kernel-head method of methods")
             if self.config["tuning"]["enabled"] and self.head(name) != "falkon":
                 self.tuning_grid(self.head(name))
+        # protocol_settings.datasets.D is keyed by protocol: a method's name there (other than its
+        # protocol's) would be read by no method, so its settings would be silently ignored.
+        for dataset, sections in self.config["protocol_settings"].get("datasets", {}).items():
+            for key in sections:
+                entry = methods.get(key)
+                if entry is not None and entry.get("protocol") != key:
+                    raise PlanError(f"config key protocol_settings.datasets.{dataset}.{key}: {key!r} is a method, "
+                                    f"not a protocol; these sections are keyed by protocol ('all' or a methods' "
+                                    f"protocol), so no method reads it: put {key}'s own settings in "
+                                    f"methods.{key}.settings")
 
     def _check_data(self) -> None:
         if self.synthetic:

@@ -238,3 +238,16 @@ def test_every_schema_key_is_described():
     for name, definition in definitions.items():
         walk(definition, f"$defs.{name}")
     assert not undescribed
+
+
+def test_a_method_name_among_the_protocol_sections_is_refused():
+    """protocol_settings.datasets.D is keyed by protocol: a method's name there would be read by no method."""
+    config = _config("default")
+    config["protocol_settings"]["datasets"]["synth_ycbv"]["ours_ridge"] = {"n_B": [10]}
+    with pytest.raises(PlanError, match=r"protocol_settings\.datasets\.synth_ycbv\.ours_ridge: 'ours_ridge' is a "
+                                        r"method, not a protocol.*methods\.ours_ridge\.settings"):
+        Plan(config)
+    # The method's own settings are where its sweep is set.
+    tiny = Plan(_config("default"))
+    assert tiny.method_settings("synth_ycbv", "ours_ridge")["n_B"] == [10]
+    assert tiny.method_settings("synth_ycbv", "ours")["n_B"] == [2, 5, 10]

@@ -40,8 +40,11 @@ methods:
   # Ours with other heads on the same features (docs/heads.md): the heads table and figure, three
   # trials like FALKON's rows (no claim uses them; at the benchmark n_B only, a trial costs about
   # 10 s of training and prediction each).
-  ours_ridge:       {protocol: ours, head: ridge, label: Ours (ridge), color: "#8c564b"}
-  ours_memory_bank: {protocol: ours, head: memory_bank, label: Ours (memory bank), color: "#e377c2"}
+  # At the benchmark n_B only: the heads table compares them there, and each sweep point would
+  # cost a prediction pass over the test images.
+  ours_ridge:       {protocol: ours, head: ridge, label: Ours (ridge), color: "#8c564b", settings: {n_B: [10]}}
+  ours_memory_bank: {protocol: ours, head: memory_bank, label: Ours (memory bank), color: "#e377c2",
+                     settings: {n_B: [10]}}
   full:           {baseline: full, label: Mask R-CNN (full), color: "#1f77b4"}
   output_layers:  {baseline: output_layers, label: Mask R-CNN (output layers), color: "#2ca02c"}
   # Store features trains what output layers trains, from stored maps (the same numbers, less
@@ -91,20 +94,15 @@ protocol_settings:
       detection: {M: 300, sigma: 10, lambda: 1.0e-3}
       segmentation: {M: 200, sigma: 20, lambda: 1.0e-3}
   datasets:
+    # Keyed by protocol (a method's own settings go in its methods row). Serial re-extracts F_d,
+    # F_s per n_B (its proposals come from the On-line RPN of that n_B) and O-OS has no On-line
+    # RPN: both run at the benchmark n_B, as the paper reports them.
     synth_ycbv:
-      # Serial re-extracts F_d, F_s per n_B (its proposals come from the On-line RPN of that n_B)
-      # and O-OS has no On-line RPN: both run at the benchmark n_B, as the paper reports them. The
-      # other heads too: the heads table compares them there, and each sweep point would cost a
-      # prediction pass over the test images.
       ours_serial: {n_B: [10]}
       oos: {n_B: [10]}
-      ours_ridge: {n_B: [10]}
-      ours_memory_bank: {n_B: [10]}
     synth_ho3d:
       ours_serial: {n_B: [10]}
       oos: {n_B: [10]}
-      ours_ridge: {n_B: [10]}
-      ours_memory_bank: {n_B: [10]}
 
 # sigma / lambda per module, for each method on its own proposals, on the validation split.
 tuning:
