@@ -28,7 +28,8 @@ from fastsegm.model_index import budget_label
 from fastsegm.plan_report import BASE_VARIANT, REPORT_FIGURES, ReportFiles  # noqa: F401  (the plan's API)
 # The method config's merge rule (torch-free): nested mappings merge key by key, the rest replaces.
 from fastsegm.protocols.method_config import merge
-from fastsegm.workflow_config import PlanError, check_config, load_schema  # noqa: F401  (the plan's API)
+from fastsegm.workflow_config import (PlanError, check_config, check_protocol_sections,  # noqa: F401
+                                      load_schema)  # (the plan's API)
 
 #: Where the README explains each dataset's layout (quoted when a root is missing).
 DATA_SECTION = "README.md, section 'Real data (paper scale)'"
@@ -119,16 +120,7 @@ class Plan(ReportFiles):
                 raise PlanError(f"config key tuning.methods: {name!r} is not a kernel-head method of methods")
             if self.config["tuning"]["enabled"] and self.head(name) != "falkon":
                 self.tuning_grid(self.head(name))
-        # protocol_settings.datasets.D is keyed by protocol: a method's name there (other than its
-        # protocol's) would be read by no method, so its settings would be silently ignored.
-        for dataset, sections in self.config["protocol_settings"].get("datasets", {}).items():
-            for key in sections:
-                entry = methods.get(key)
-                if entry is not None and entry.get("protocol") != key:
-                    raise PlanError(f"config key protocol_settings.datasets.{dataset}.{key}: {key!r} is a method, "
-                                    f"not a protocol; these sections are keyed by protocol ('all' or a methods' "
-                                    f"protocol), so no method reads it: put {key}'s own settings in "
-                                    f"methods.{key}.settings")
+        check_protocol_sections(self.config)
 
     def _check_data(self) -> None:
         if self.synthetic:
@@ -215,11 +207,6 @@ class Plan(ReportFiles):
     @property
     def feature_model(self) -> str:
         return f"{self.root}/models/feature_model.pt"
-
-    @property
-    def pretrain_curve(self) -> str | None:
-        """The pre-training learning curve (pretrain_curve.csv); None when the network is imported."""
-        return None if self.feature_weights else f"{self.root}/models/pretrain_curve.csv"
 
     @property
     def random_init_model(self) -> str:

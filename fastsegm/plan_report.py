@@ -35,6 +35,11 @@ class ReportFiles:
     def methods_yaml(self) -> str:
         return f"{self.root}/methods.yaml"
 
+    @property
+    def pretrain_curve(self) -> str | None:
+        """The pre-training learning curve (pretrain_curve.csv); None when the network is imported."""
+        return None if self.feature_weights else f"{self.root}/models/pretrain_curve.csv"
+
     def metrics_files(self) -> list[str]:
         return [path for run in self.training_runs for path in run.metrics_files()]
 

@@ -2,7 +2,8 @@
 
 `check_config` fills in the defaults of `workflow/schemas/config.schema.yaml` object by object,
 then validates the result; the first problem becomes a `PlanError` that names the key, so a bad
-value stops the DAG before any job (`fastsegm.plan.Plan` calls it). Torch-free.
+value stops the DAG before any job (`fastsegm.plan.Plan` calls it). `check_protocol_sections`
+catches the one kind of unread key the schema cannot see. Torch-free.
 """
 
 from __future__ import annotations
@@ -68,3 +69,18 @@ def check_config(config: Mapping[str, Any], schema: Mapping[str, Any] | None = N
         raise PlanError(f"config key {_key_path(first)}: {first.message}{more}; every key is described "
                         f"in workflow/schemas/config.schema.yaml")
     return filled
+
+
+def check_protocol_sections(config: Mapping[str, Any]) -> None:
+    """protocol_settings.datasets.D is keyed by protocol ('all' or a protocol's name): a method's
+    name there (other than its protocol's) is read by no method, so its settings would be silently
+    ignored. Raises PlanError naming the key and where a method's own settings go."""
+    methods = config.get("methods", {})
+    for dataset, sections in config["protocol_settings"].get("datasets", {}).items():
+        for key in sections:
+            entry = methods.get(key)
+            if entry is not None and entry.get("protocol") != key:
+                raise PlanError(f"config key protocol_settings.datasets.{dataset}.{key}: {key!r} is a method, "
+                                f"not a protocol; these sections are keyed by protocol ('all' or a methods' "
+                                f"protocol), so no method reads it: put {key}'s own settings in "
+                                f"methods.{key}.settings")

@@ -38,8 +38,7 @@ methods:
   ours_serial:    {protocol: ours_serial, head: falkon, label: Ours Serial, color: "#ff7f0e"}
   oos:            {protocol: oos, head: falkon, label: O-OS, color: "#9467bd"}
   # Ours with other heads on the same features (docs/heads.md): the heads table and figure, three
-  # trials like FALKON's rows (no claim uses them; at the benchmark n_B only, a trial costs about
-  # 10 s of training and prediction each).
+  # trials like FALKON's rows (no claim uses them; a trial's Train Time was 7-11 s, 2026-12-21).
   # At the benchmark n_B only: the heads table compares them there, and each sweep point would
   # cost a prediction pass over the test images.
   ours_ridge:       {protocol: ours, head: ridge, label: Ours (ridge), color: "#8c564b", settings: {n_B: [10]}}
