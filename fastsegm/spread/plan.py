@@ -93,6 +93,7 @@ class SpreadPlan:
         if BUDGETS not in self.variants:
             config["budgets_s"] = []
         config["tuning"]["methods"] = [m for m in config["tuning"]["methods"] if m in keep]
+        config["contact_sheet"] = [m for m in config["contact_sheet"] if m in keep]
         config["spread"] = {"pretrain_seeds": [int(seed)], "methods": None, "variants": None}
         return config
 

@@ -89,6 +89,19 @@ def test_null_methods_and_variants_are_every_one():
                                                            "depth_masks", "budgets"}
 
 
+def test_a_seeds_run_keeps_only_its_methods_wherever_the_config_names_methods():
+    # The tiny contact sheet draws ours and full; a spread of Ours alone must not hand its seeds'
+    # runs a contact sheet (or tuning, or variants) naming a method they do not have.
+    config = _config("default")
+    config["spread"]["methods"] = ["ours"]
+    config["spread"]["variants"] = ["no_shuffle", "stream"]
+    plan = Plan(config).spread.seed_plans[1]
+    assert list(plan.methods) == ["ours"] and plan.config["contact_sheet"] == ["ours"]
+    assert plan.config["tuning"]["methods"] == ["ours"]
+    assert {(run.method, run.variant) for run in plan.training_runs} == {
+        ("ours", "base"), ("ours", "no_shuffle"), ("ours", "stream")}
+
+
 @pytest.mark.parametrize("spread, key", [
     ({"pretrain_seeds": [0, 0]}, "spread.pretrain_seeds"),
     ({"pretrain_seeds": []}, "spread.pretrain_seeds"),
