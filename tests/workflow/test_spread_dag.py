@@ -17,8 +17,13 @@ def test_the_spread_target_plans_a_pretraining_per_other_seed(tmp_path):
         assert jobs[f"pretrain_seed{seed}_train_method_synth_ycbv_ours_base"] == 3
         assert jobs[f"pretrain_seed{seed}_train_method_synth_ycbv_oos_base"] == 3
         assert jobs[f"pretrain_seed{seed}_finetune_baseline_synth_ho3d_full_base"] == 3
+        # The variants of claims 5-7, not those that decide no claim.
+        assert jobs[f"pretrain_seed{seed}_finetune_baseline_synth_ycbv_full_no_shuffle"] == 3
+        assert jobs[f"pretrain_seed{seed}_finetune_baseline_synth_ho3d_store_features_budgets"] == 1
+        assert jobs[f"pretrain_seed{seed}_train_from_stream_synth_ycbv_ours_stream"] == 3
+        assert jobs[f"pretrain_seed{seed}_teach_incrementally_synth_ho3d_ours_incremental"] == 1
         assert not [name for name in jobs if name.startswith(f"pretrain_seed{seed}_")
-                    and ("store_features" in name or "no_shuffle" in name or "budgets" in name)]
+                    and ("random_init" in name or "depth" in name or "ridge" in name or "memory_bank" in name)]
     assert jobs["spread"] == 1
     # Seed 0 is the tiny run itself: its own jobs (rule all's, before its report), no module of its own.
     assert not [name for name in jobs if name.startswith("pretrain_seed0_")]

@@ -40,10 +40,13 @@ def test_the_tiny_spread_is_the_run_itself_and_a_run_per_other_seed(tiny):
         plan = spread.seed_plans[seed]
         assert plan.run == f"tiny_p{seed}" and plan.config["pretrain"]["seed"] == seed
         assert plan.feature_model == f"results/tiny_p{seed}/models/feature_model.pt"
-        # The methods that decide claims 1-4.
-        assert list(plan.methods) == ["ours", "ours_serial", "oos", "full", "output_layers"]
-        # Base configurations only: no ablation, no budget curve; the methods' tuning is kept.
-        assert {run.variant for run in plan.training_runs} == {"base"}
+        # The methods and variants that decide claims 1-7; not the other heads, the random-init
+        # control or the depth masks. The methods' tuning is kept.
+        assert list(plan.methods) == ["ours", "ours_serial", "oos", "full", "output_layers", "store_features"]
+        assert {run.variant for run in plan.training_runs} == {"base", "no_shuffle", "budgets", "stream",
+                                                               "incremental"}
+        assert {run.method for run in plan.training_runs if run.variant == "budgets"} == {
+            "full", "output_layers", "store_features"}
         assert plan.config["tuning"]["methods"] == ["ours", "ours_serial", "oos"]
         assert all(run.folder.startswith(f"results/tiny_p{seed}/") for run in plan.training_runs)
         # A seed's run is a single-seed run: its own Snakefile declares no modules.

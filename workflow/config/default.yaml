@@ -151,9 +151,11 @@ baseline_settings:
 # spread across pre-training seeds and across trials, and each claim's verdict under each seed, in
 # results/tiny/spread.csv, spread_claims.csv and spread.md (docs/workflow.md). Seed 0 is this run
 # itself (pretrain.seed); seeds 1 and 2 are runs tiny_p1, tiny_p2 (results/tiny_p{s}/) of the
-# methods that decide claims 1-4, in their base configurations: store features trains what output
-# layers trains, and the ablations and budget curves would double the cost.
+# methods and variants that decide claims 1-7: the five of claims 1-4, store features for claim
+# 5's budget curve, the shuffling ablation (claim 6), the stream and the budget curves (claim 5)
+# and the incremental replay (claim 7). The other heads, the random-init control and the depth
+# masks decide no claim. After the tiny report: about two hours on 2 cores (measured 2026-12-21).
 spread:
   pretrain_seeds: [0, 1, 2]
-  methods: [ours, ours_serial, oos, full, output_layers]
-  variants: []
+  methods: [ours, ours_serial, oos, full, output_layers, store_features]
+  variants: [no_shuffle, budgets, stream, incremental]
