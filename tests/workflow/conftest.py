@@ -84,6 +84,16 @@ def sources_digest() -> str:
     return digest.hexdigest()
 
 
+def pytest_collection_modifyitems(items):
+    """The tests that read the micro run go to one pytest-xdist worker (`--dist loadgroup`,
+    pyproject.toml): the run is a session fixture, so two workers would run the DAG twice, and the
+    tests that change it (a deleted model, a changed setting) must see each other's changes in
+    order."""
+    for item in items:
+        if "micro_run" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("micro_run"))
+
+
 #: Written into a kept micro run's folder once its run succeeded: the sources' digest and the time.
 STAMP = "micro_run.json"
 
