@@ -18,7 +18,6 @@ def test_a_kept_run_is_reused_only_with_its_sources_digest(tmp_path):
     assert kept_run(tmp_path, digest) is None
 
 
-
 class FakeItem:
     def __init__(self, *fixtures: str):
         self.fixturenames = fixtures
