@@ -6,6 +6,11 @@ trials x_s1 .. x_sk (k may differ between seeds):
 
     mean                  mean over seeds of the seed's trial mean m_s (each seed weighs the same)
     std_across_seeds      sample std (ddof 1) of the m_s: the pre-training seed's effect (empty with one seed)
+    std_across_seeds_low95, std_across_seeds_high95
+                          the 95 % confidence interval of the std the seeds are a sample of, from the
+                          chi-square distribution of the sample variance of n_seeds normal values
+                          (n_seeds - 1 degrees of freedom): with three seeds a sample std s says
+                          [0.52 s, 6.28 s], so what three seeds can tell a spread target
     mean_std_within_seed  mean over seeds with 2+ trials of the sample std of their x_s: the trials'
                           effect under one network (empty when no seed has 2 trials)
     min, max              the lowest and highest single trial over every seed
@@ -28,8 +33,27 @@ from fastsegm.reporting.collect import METRIC_KEYS
 
 #: The meta fields that name a configuration (RunMeta.FIELDS less run, trial and seed).
 CONFIG_FIELDS = ("dataset", "method", "head", "variant", "model", "n_B", "budget_s", "shuffle")
-STAT_FIELDS = ("n_seeds", "n_trials", "mean", "std_across_seeds", "mean_std_within_seed", "min", "max")
+STAT_FIELDS = ("n_seeds", "n_trials", "mean", "std_across_seeds", "std_across_seeds_low95",
+               "std_across_seeds_high95", "mean_std_within_seed", "min", "max")
 SPREAD_COLUMNS = (*CONFIG_FIELDS, "metric", *STAT_FIELDS, "pretrain_seeds")
+
+
+def std_interval_factors(n: int, coverage: float = 0.95) -> tuple[float, float]:
+    """(low, high) such that [low * s, high * s] is the `coverage` confidence interval of a normal
+    population's std from the sample std s of n >= 2 values: sqrt((n - 1) / chi2 quantile)."""
+    from scipy.stats import chi2
+
+    if n < 2:
+        raise ValueError(f"a std interval needs at least 2 values, got {n}")
+    tail = (1 - coverage) / 2
+    return (math.sqrt((n - 1) / chi2.ppf(1 - tail, n - 1)), math.sqrt((n - 1) / chi2.ppf(tail, n - 1)))
+
+
+def _std_interval(std: float | None, n: int) -> tuple[float | None, float | None]:
+    if std is None:
+        return None, None
+    low, high = std_interval_factors(n)
+    return low * std, high * std
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,6 +84,14 @@ class Spread:
     def std_across_seeds(self) -> float | None:
         means = self.seed_means
         return statistics.stdev(means) if len(means) > 1 else None
+
+    @property
+    def std_across_seeds_low95(self) -> float | None:
+        return _std_interval(self.std_across_seeds, self.n_seeds)[0]
+
+    @property
+    def std_across_seeds_high95(self) -> float | None:
+        return _std_interval(self.std_across_seeds, self.n_seeds)[1]
 
     @property
     def mean_std_within_seed(self) -> float | None:

@@ -10,7 +10,7 @@ from typing import Any, Sequence
 from fastsegm.atomic import write_text
 from fastsegm.reporting.collect import METRIC_KEYS
 from fastsegm.spread.claims import ClaimSpread, claims_md_lines
-from fastsegm.spread.compute import SPREAD_COLUMNS, Spread, is_missing
+from fastsegm.spread.compute import SPREAD_COLUMNS, Spread, is_missing, std_interval_factors
 
 #: Decimals of the mAPs (percent) in both files: far below any spread worth reading.
 DIGITS = 4
@@ -54,6 +54,11 @@ def spread_md_text(spreads: Sequence[Spread], seeds: Sequence[int], sources: Seq
              + (f", with {len(partial)} more configuration{'' if len(partial) == 1 else 's'} that only some "
                 "seeds measured" if partial else "")
              + ".", ""]
+    if len(seeds) > 1:
+        low, high = std_interval_factors(len(seeds))
+        lines += [f"How far {len(seeds)} seeds pin a spread down: a std s across {len(seeds)} seeds puts the "
+                  f"std of the seed's effect in [{low:.2f} s, {high:.2f} s] (95 % confidence, chi-square; "
+                  "spread.csv's `std_across_seeds_low95` / `_high95`).", ""]
     rows: dict[str, dict[tuple, dict[str, Spread]]] = {}
     for spread in spreads:
         key = tuple(spread.config[k] for k in ("method", "head", "variant", "model"))

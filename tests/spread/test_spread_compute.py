@@ -67,6 +67,10 @@ def test_ours_across_seeds_and_trials(tmp_path):
     assert ours.std_across_seeds == pytest.approx(math.sqrt(76 / 3))
     assert ours.std_across_seeds == pytest.approx(5.0332, abs=1e-4)
     assert ours.mean_std_within_seed == pytest.approx(5 / 3)
+    # 95 % interval of the std: sqrt(2 / chi2(0.975, 2)) = sqrt(2 / 7.3778) and
+    # sqrt(2 / chi2(0.025, 2)) = sqrt(2 / 0.050636) times the sample std.
+    assert ours.std_across_seeds_low95 == pytest.approx(math.sqrt(76 / 3) * math.sqrt(2 / 7.3778), rel=1e-4)
+    assert ours.std_across_seeds_high95 == pytest.approx(math.sqrt(76 / 3) * math.sqrt(2 / 0.050636), rel=1e-4)
     assert (ours.min, ours.max, ours.n_seeds, ours.n_trials) == (40.0, 54.0, 3, 9)
     assert ours.config == {"dataset": "synth_ycbv", "method": "ours", "head": "falkon", "variant": None,
                            "model": "model_nB10", "n_B": 10, "budget_s": None, "shuffle": True}
@@ -74,6 +78,15 @@ def test_ours_across_seeds_and_trials(tmp_path):
     shifted = _find(spreads, "ours", "mAP70_bbox")
     assert shifted.mean == pytest.approx(140 / 3 - 10)
     assert shifted.std_across_seeds == pytest.approx(ours.std_across_seeds)
+
+
+def test_the_std_interval_needs_two_values():
+    from fastsegm.spread.compute import std_interval_factors
+
+    low, high = std_interval_factors(5)
+    assert low < 1 < high and high - low < std_interval_factors(3)[1] - std_interval_factors(3)[0]
+    with pytest.raises(ValueError, match="at least 2 values, got 1"):
+        std_interval_factors(1)
 
 
 def test_one_trial_per_seed_has_no_within_seed_std(tmp_path):
@@ -87,6 +100,7 @@ def test_a_configuration_one_seed_lacks_counts_the_seeds_it_has(tmp_path):
     spreads = spread_of(_seed_files(tmp_path, ho3d_only_seed0=True), [0, 1, 2])
     full = _find(spreads, "full", dataset="synth_ho3d")
     assert (full.n_seeds, full.mean, full.std_across_seeds, full.mean_std_within_seed) == (1, 20.0, None, None)
+    assert (full.std_across_seeds_low95, full.std_across_seeds_high95) == (None, None)
     assert len(spreads) == 3 * len(METRIC_KEYS)
 
 
@@ -124,6 +138,8 @@ def test_the_command_writes_both_files(tmp_path, capsys):
     md = out_md.read_text()
     assert "## synth_ycbv" in md
     assert "| ours | base | model_nB10 | 56.67 ± 5.03 (1.67) | 46.67 ± 5.03 (1.67) |" in md
+    assert "a std s across 3 seeds puts the std of the seed's effect in [0.52 s, 6.28 s]" in md
+    assert (ours["std_across_seeds_low95"], ours["std_across_seeds_high95"]) == ("2.6206", "31.6325")
     assert "| store_features | base | model | 43.00 ± 3.00 (—) |" in md and md.rstrip().endswith("| 3 × 1 |")
 
 
