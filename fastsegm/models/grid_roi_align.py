@@ -15,6 +15,8 @@ returns the border value (coordinates are clamped to the map).
 
 from __future__ import annotations
 
+from typing import Callable
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -34,17 +36,13 @@ def _axis_weights(coords: torch.Tensor, size: int) -> torch.Tensor:
     return weights.scatter_add_(-1, low + 1, frac)
 
 
-def grid_roi_align(features: torch.Tensor, boxes: list[torch.Tensor], output_size: int,
-                   spatial_scale: float) -> torch.Tensor:
-    """Pool each box of each image to output_size x output_size bins.
-
-    features: (B, C, H, W). boxes: B tensors (R_b, 4) `[x1, y1, x2, y2]` in input-image pixels.
-    spatial_scale: feature-map pixels per input pixel (1 / stride).
-    Returns (sum R_b, C, output_size, output_size), the boxes of image 0 first.
-    """
+def _pool_boxes(features: torch.Tensor, boxes: list[torch.Tensor], output_size: int, spatial_scale: float,
+                pool_image: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]) -> torch.Tensor:
+    """What both forms share: the bin centres of each box in feature pixels, `pool_image(map
+    (C, H, W), xs (R, S), ys (R, S)) -> (R, C, S, S)` per image, concatenated."""
     if len(boxes) != features.shape[0]:
         raise ValueError(f"{len(boxes)} box lists for a batch of {features.shape[0]} feature maps")
-    channels, height, width = features.shape[1:]
+    channels = features.shape[1]
     # Bin centres as fractions of the box; torchvision (aligned=False) puts feature pixel j at j.
     centres = (torch.arange(output_size, dtype=features.dtype, device=features.device) + 0.5) / output_size
     pooled = []
@@ -55,13 +53,42 @@ def grid_roi_align(features: torch.Tensor, boxes: list[torch.Tensor], output_siz
         x1, y1, x2, y2 = (image_boxes.to(features.dtype) * spatial_scale).unbind(1)
         box_w = (x2 - x1).clamp(min=1.0)  # torchvision's minimum RoI size of one feature pixel
         box_h = (y2 - y1).clamp(min=1.0)
-        along_x = _axis_weights(x1[:, None] + centres[None, :] * box_w[:, None], width)  # (R, S, W)
-        along_y = _axis_weights(y1[:, None] + centres[None, :] * box_h[:, None], height)  # (R, S, H)
-        # x first: the narrower axis (H = 15 against W = 20 for tiny_c4) is left for the second,
-        # per-box product.
-        rows = torch.einsum("chw,rtw->rcht", features[image_index], along_x)
-        pooled.append(torch.einsum("rsh,rcht->rcst", along_y, rows))
+        xs = x1[:, None] + centres[None, :] * box_w[:, None]
+        ys = y1[:, None] + centres[None, :] * box_h[:, None]
+        pooled.append(pool_image(features[image_index], xs, ys))
     return torch.cat(pooled, dim=0)
+
+
+def _interpolate_by_matrices(feature_map: torch.Tensor, xs: torch.Tensor, ys: torch.Tensor) -> torch.Tensor:
+    along_x = _axis_weights(xs, feature_map.shape[2])  # (R, S, W)
+    along_y = _axis_weights(ys, feature_map.shape[1])  # (R, S, H)
+    # x first: the narrower axis (H = 15 against W = 20 for tiny_c4) is left for the second,
+    # per-box product.
+    rows = torch.einsum("chw,rtw->rcht", feature_map, along_x)
+    return torch.einsum("rsh,rcht->rcst", along_y, rows)
+
+
+def _interpolate_by_grid_sample(feature_map: torch.Tensor, xs: torch.Tensor, ys: torch.Tensor) -> torch.Tensor:
+    channels, height, width = feature_map.shape
+    n, size = xs.shape
+    # align_corners=True maps -1 / +1 to the centres of the first / last feature pixel.
+    gx = xs * (2.0 / max(width - 1, 1)) - 1.0
+    gy = ys * (2.0 / max(height - 1, 1)) - 1.0
+    grid = torch.stack([gx[:, None, :].expand(n, size, size), gy[:, :, None].expand(n, size, size)], dim=-1)
+    sampled = F.grid_sample(feature_map[None], grid.reshape(1, n * size, size, 2),
+                            mode="bilinear", padding_mode="border", align_corners=True)
+    return sampled.reshape(channels, n, size, size).transpose(0, 1)
+
+
+def grid_roi_align(features: torch.Tensor, boxes: list[torch.Tensor], output_size: int,
+                   spatial_scale: float) -> torch.Tensor:
+    """Pool each box of each image to output_size x output_size bins.
+
+    features: (B, C, H, W). boxes: B tensors (R_b, 4) `[x1, y1, x2, y2]` in input-image pixels.
+    spatial_scale: feature-map pixels per input pixel (1 / stride).
+    Returns (sum R_b, C, output_size, output_size), the boxes of image 0 first.
+    """
+    return _pool_boxes(features, boxes, output_size, spatial_scale, _interpolate_by_matrices)
 
 
 def sampled_roi_align(features: torch.Tensor, boxes: list[torch.Tensor], output_size: int,
@@ -69,26 +96,7 @@ def sampled_roi_align(features: torch.Tensor, boxes: list[torch.Tensor], output_
     """`grid_roi_align` written with `grid_sample` (border padding): the slower, obvious form of
     the same bilinear samples, boxes beyond the map included. The reference that tests and
     benchmarks/bench_pretrain_step.py check the interpolation matrices against."""
-    if len(boxes) != features.shape[0]:
-        raise ValueError(f"{len(boxes)} box lists for a batch of {features.shape[0]} feature maps")
-    channels, height, width = features.shape[1:]
-    centres = (torch.arange(output_size, dtype=features.dtype, device=features.device) + 0.5) / output_size
-    pooled = []
-    for image_index, image_boxes in enumerate(boxes):
-        n = image_boxes.shape[0]
-        x1, y1, x2, y2 = (image_boxes.to(features.dtype) * spatial_scale).unbind(1)
-        xs = x1[:, None] + centres[None, :] * (x2 - x1).clamp(min=1.0)[:, None]
-        ys = y1[:, None] + centres[None, :] * (y2 - y1).clamp(min=1.0)[:, None]
-        # align_corners=True maps -1 / +1 to the centres of the first / last feature pixel.
-        gx = xs * (2.0 / max(width - 1, 1)) - 1.0
-        gy = ys * (2.0 / max(height - 1, 1)) - 1.0
-        grid = torch.stack([gx[:, None, :].expand(n, output_size, output_size),
-                            gy[:, :, None].expand(n, output_size, output_size)], dim=-1)
-        sampled = F.grid_sample(features[image_index:image_index + 1],
-                                grid.reshape(1, n * output_size, output_size, 2),
-                                mode="bilinear", padding_mode="border", align_corners=True)
-        pooled.append(sampled.reshape(channels, n, output_size, output_size).transpose(0, 1))
-    return torch.cat(pooled, dim=0)
+    return _pool_boxes(features, boxes, output_size, spatial_scale, _interpolate_by_grid_sample)
 
 
 class GridRoIAlign(nn.Module):
