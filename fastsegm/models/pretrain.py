@@ -40,8 +40,9 @@ log = logging.getLogger(__name__)
 class PretrainConfig:
     """Pre-training settings. The defaults are the tiny scale's: tiny_c4 on synth_feature, 2 CPU cores."""
 
-    # Optimizer steps. About 0.2 s per step of 4 images of 160x120 for tiny_c4 on 2 cores.
-    iterations: int = 700
+    # Optimizer steps. The tiny scale's 1400 (with 64 RoIs per image: workflow/config/default.yaml)
+    # take about 10 minutes on 2 cores; at 700 the validation loss was still falling fast.
+    iterations: int = 1400
     # When set, replaces `iterations` by ceil(epochs * len(dataset) / batch_size).
     epochs: float | None = None
     # Images per step. 4 keeps the torchvision samplers' RoI batches varied at little cost.

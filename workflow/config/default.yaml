@@ -24,7 +24,13 @@ pretrain:
     # predicted twice as fast with 20 (a mask per kept detection; the baselines keep ~21 anyway).
     # The network's own setting, so the kernel heads and the fine-tuned baselines on it keep as
     # many (docs/method.md#departures).
-    preset_options: {box_detections_per_img: 30}
+    # 64 RoIs per training image for the RoI heads' losses (tiny_c4's default: 128), so that 1400
+    # steps cost about what 700 did. Pre-trained for 700 steps with 128 RoIs, the network's
+    # validation loss was still falling (0.91); 1400 steps with 128 lifted Ours by 14 points on
+    # synth_ycbv and 7 on synth_ho3d at twice the time, and 1400 with 64 kept that gain at 1.2x
+    # the time (three pre-training seeds each, docs/claims.md#pre-training-longer). Training only:
+    # the fine-tuned baselines set their own count (baseline_settings).
+    preset_options: {box_detections_per_img: 30, box_batch_size_per_image: 64}
     # The learning curve (results/tiny/models/pretrain_curve.csv, a figure of the report): the
     # validation losses on the 40 val images every 100 steps, outside the training clock.
     val_every: 100
@@ -137,10 +143,11 @@ baseline_settings:
   rpn_pre_nms_top_n_train: 1000
   rpn_post_nms_top_n_train: 300
   box_nms_thresh: 0.3
-  # tiny_c4's 128 RoIs per training image: 64 trained full fine-tuning 1.6x faster, but with 64 RoIs
-  # and 3 epochs of output layers the baselines lost 4.6 (full) and 1.7 (output layers) points
-  # mAP50 segm on synth_ycbv and 10.2 and 10.5 on synth_ho3d (3 trials, 2026-12-20).
-  box_batch_size_per_image: null
+  # 128 RoIs per training image (tiny_c4's default; the network was pre-trained with 64): 64
+  # trained full fine-tuning 1.6x faster, but with 64 RoIs and 3 epochs of output layers the
+  # baselines lost 4.6 (full) and 1.7 (output layers) points mAP50 segm on synth_ycbv and 10.2 and
+  # 10.5 on synth_ho3d (3 trials, 2026-12-20).
+  box_batch_size_per_image: 128
   epochs:
     synth_ycbv: {full: 2, output_layers: 4, store_features: 4}
     synth_ho3d: {full: 2, output_layers: 4, store_features: 4}

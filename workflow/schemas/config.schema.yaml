@@ -207,7 +207,7 @@ properties:
         description: PretrainConfig fields (fastsegm pretrain --config).
         default: {}
         properties:
-          iterations: {$ref: "#/$defs/positive_int", description: "Optimizer steps (default 700)."}
+          iterations: {$ref: "#/$defs/positive_int", description: "Optimizer steps (default 1400)."}
           epochs: {type: [number, "null"], description: "Epochs instead of iterations (default null)."}
           batch_size: {$ref: "#/$defs/positive_int", description: "Images per step (default 4)."}
           lr: {type: number, exclusiveMinimum: 0, description: "AdamW learning rate after the warm-up (default 2e-3)."}
