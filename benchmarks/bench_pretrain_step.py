@@ -3,8 +3,8 @@
 Timed side by side in one process, each a median over repeats:
 - `roi_pool`: forward + backward of RoI pooling at the tiny step's sizes (4 images' 20x15 maps of
   128 channels; 512 boxes of 8x8 bins for the box head, 128 of 14x14 for the mask head) with
-  torchvision's `roi_align` (sampling_ratio 1), the `grid_sample` form (`sampled_roi_align`) and
-  the interpolation matrices tiny_c4 uses (`grid_roi_align`);
+  torchvision's `roi_align` (sampling_ratio 1) and the `grid_sample` form tiny_c4 uses
+  (`grid_roi_align`);
 - `step`: one AdamW step of tiny_c4 on 4 FEATURE-TASK images (the pre-training step of
   `fastsegm.models.pretrain`) for each RoI count per training image given (`--rois`; the RoI
   heads' cost grows with it).
@@ -26,7 +26,7 @@ from torchvision.ops import roi_align
 
 from fastsegm.data import load_manifest, open_split
 from fastsegm.determinism import configure_torch
-from fastsegm.models.grid_roi_align import grid_roi_align, sampled_roi_align
+from fastsegm.models.grid_roi_align import grid_roi_align
 from fastsegm.models.presets import build_preset
 from fastsegm.models.pretrain_data import EpochOrder, training_pair
 
@@ -54,8 +54,7 @@ def pooling_rows(repeats: int, threads: int) -> list[dict]:
     features = torch.randn(4, 128, 15, 20, generator=generator)
     pools = {"torchvision roi_align": lambda f, b, s, scale: roi_align(f, b, s, scale, sampling_ratio=1,
                                                                       aligned=False),
-             "grid_sample (sampled_roi_align)": sampled_roi_align,
-             "interpolation matrices (grid_roi_align)": grid_roi_align}
+             "grid_sample (grid_roi_align)": grid_roi_align}
     rows = []
     for size, per_image in ((8, 128), (14, 32)):
         boxes = [_boxes(generator, per_image) for _ in range(4)]

@@ -24,12 +24,12 @@ pretrain:
     # predicted twice as fast with 20 (a mask per kept detection; the baselines keep ~21 anyway).
     # The network's own setting, so the kernel heads and the fine-tuned baselines on it keep as
     # many (docs/method.md#departures).
-    # 64 RoIs per training image for the RoI heads' losses (tiny_c4's default: 128), so that 1400
-    # steps cost about what 700 did. Pre-trained for 700 steps with 128 RoIs, the network's
-    # validation loss was still falling (0.91); 1400 steps with 128 lifted Ours by 14 points on
-    # synth_ycbv and 7 on synth_ho3d at twice the time, and 1400 with 64 kept that gain at 1.2x
-    # the time (three pre-training seeds each, docs/claims.md#pre-training-longer). Training only:
-    # the fine-tuned baselines set their own count (baseline_settings).
+    # 64 RoIs per training image for the RoI heads' losses (tiny_c4's default: 128): every sampled
+    # RoI runs through res5. After 700 steps with 128 RoIs the validation loss was still falling;
+    # 1400 steps with 128 lifted Ours by 14 points on synth_ycbv and 7 on synth_ho3d at twice the
+    # time, and 1400 steps with 64 (PretrainConfig's default steps) keep that gain at about 1.2x
+    # the time (three pre-training seeds each, docs/claims.md#pre-training-longer). Training
+    # only; the fine-tuned baselines set their own count (baseline_settings).
     preset_options: {box_detections_per_img: 30, box_batch_size_per_image: 64}
     # The learning curve (results/tiny/models/pretrain_curve.csv, a figure of the report): the
     # validation losses on the 40 val images every 100 steps, outside the training clock.
