@@ -27,7 +27,7 @@ pretrain:
     # 64 RoIs per training image for the RoI heads' losses (tiny_c4's default: 128): every sampled
     # RoI runs through res5. After 700 steps with 128 RoIs the validation loss was still falling;
     # 1400 steps with 128 lifted Ours by 14 points on synth_ycbv and 7 on synth_ho3d at twice the
-    # time, and 1400 steps with 64 (PretrainConfig's default steps) keep that gain at about 1.2x
+    # time, and 1400 steps with 64 (PretrainConfig's default steps) keep that gain on average at 1.2x
     # the time (three pre-training seeds each, docs/claims.md#pre-training-longer). Training
     # only; the fine-tuned baselines set their own count (baseline_settings).
     preset_options: {box_detections_per_img: 30, box_batch_size_per_image: 64}
