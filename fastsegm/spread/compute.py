@@ -10,7 +10,7 @@ trials x_s1 .. x_sk (k may differ between seeds):
                           the 95 % confidence interval of the std the seeds are a sample of, from the
                           chi-square distribution of the sample variance of n_seeds normal values
                           (n_seeds - 1 degrees of freedom): with three seeds a sample std s says
-                          [0.52 s, 6.28 s], so what three seeds can tell a spread target
+                          [0.52 s, 6.28 s]: how little three seeds can say against a spread target
     mean_std_within_seed  mean over seeds with 2+ trials of the sample std of their x_s: the trials'
                           effect under one network (empty when no seed has 2 trials)
     min, max              the lowest and highest single trial over every seed
