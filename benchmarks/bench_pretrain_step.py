@@ -1,12 +1,13 @@
 """Benchmark: what one tiny_c4 pre-training step costs, and its RoI pooling alone.
 
-Timed side by side in one process, each a median over repeats:
+Timed side by side in one process, each a median over repeats of wall and process-CPU time:
 - `roi_pool`: forward + backward of RoI pooling at the tiny step's sizes (4 images' 20x15 maps of
   128 channels; 512 boxes of 8x8 bins for the box head, 128 of 14x14 for the mask head) with
   torchvision's `roi_align` (sampling_ratio 1) and the `grid_sample` form tiny_c4 uses
   (`grid_roi_align`);
-- `step`: one AdamW step of tiny_c4 on 4 FEATURE-TASK images (the pre-training step of
-  `fastsegm.models.pretrain`) for each RoI count per training image given (`--rois`; the RoI
+- `step`: one AdamW step of tiny_c4 on 4 FEATURE-TASK images with `PretrainConfig`'s learning
+  rate, weight decay and gradient clipping (the pre-training step of `fastsegm.models.pretrain`,
+  without its flips and schedule) for each RoI count per training image given (`--rois`; the RoI
   heads' cost grows with it).
 The images are the tiny run's own (results/tiny after `snakemake --cores 2`, or --root / --split).
 
@@ -28,9 +29,10 @@ from fastsegm.data import load_manifest, open_split
 from fastsegm.determinism import configure_torch
 from fastsegm.models.grid_roi_align import grid_roi_align
 from fastsegm.models.presets import build_preset
+from fastsegm.models.pretrain import PretrainConfig
 from fastsegm.models.pretrain_data import EpochOrder, training_pair
 
-COLUMNS = ("measure", "setting", "median_s", "repeats", "ratio_to_first", "threads")
+COLUMNS = ("measure", "setting", "median_s", "median_cpu_s", "repeats", "ratio_to_first", "threads")
 
 
 def _boxes(generator: torch.Generator, n: int, width: float = 160.0, height: float = 120.0) -> torch.Tensor:
@@ -39,14 +41,17 @@ def _boxes(generator: torch.Generator, n: int, width: float = 160.0, height: flo
     return torch.cat([corner, torch.minimum(corner + size, torch.tensor([width, height]))], dim=1)
 
 
-def _median_seconds(work, repeats: int) -> float:
+def _median_seconds(work, repeats: int) -> tuple[float, float]:
+    """Median wall and process-CPU seconds of `work()` over `repeats` calls after a warm-up call.
+    CPU / (wall x threads) far below 1 means the machine was busy with other work."""
     work()  # warm-up: first calls allocate
-    times = []
+    walls, cpus = [], []
     for _ in range(repeats):
-        began = time.perf_counter()
+        began, cpu_began = time.perf_counter(), time.process_time()
         work()
-        times.append(time.perf_counter() - began)
-    return statistics.median(times)
+        walls.append(time.perf_counter() - began)
+        cpus.append(time.process_time() - cpu_began)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def pooling_rows(repeats: int, threads: int) -> list[dict]:
@@ -63,10 +68,10 @@ def pooling_rows(repeats: int, threads: int) -> list[dict]:
             def work(pool=pool):
                 f = features.clone().requires_grad_(True)
                 pool(f, boxes, size, 1 / 8).sum().backward()
-            seconds = _median_seconds(work, repeats)
+            seconds, cpu = _median_seconds(work, repeats)
             first = first or seconds
             rows.append({"measure": "roi_pool", "setting": f"{name}, {4 * per_image} boxes, {size}x{size}",
-                         "median_s": seconds, "repeats": repeats, "ratio_to_first": seconds / first,
+                         "median_s": seconds, "median_cpu_s": cpu, "repeats": repeats, "ratio_to_first": seconds / first,
                          "threads": threads})
     return rows
 
@@ -77,12 +82,14 @@ def step_rows(root: str, split: str, rois: list[int], steps: int, threads: int) 
     order = EpochOrder(len(dataset), 0)
     batches = [[training_pair(dataset[i], False, torch.device("cpu")) for i in order.batch(s, 4)]
                for s in range(steps + 1)]
+    config = PretrainConfig()  # the tiny pre-training's optimizer settings
     rows, first = [], None
     for count in rois:
         torch.manual_seed(0)
         model, _ = build_preset("tiny_c4", max(manifest.classes) + 1, box_batch_size_per_image=count)
         model.train()
-        optimizer = torch.optim.AdamW(model.parameters(), lr=2e-3)
+        parameters = [p for p in model.parameters() if p.requires_grad]
+        optimizer = torch.optim.AdamW(parameters, lr=config.lr, weight_decay=config.weight_decay)
         position = iter(batches)
 
         def work():
@@ -90,11 +97,12 @@ def step_rows(root: str, split: str, rois: list[int], steps: int, threads: int) 
             loss = sum(model([p[0] for p in pairs], [p[1] for p in pairs]).values())
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            torch.nn.utils.clip_grad_norm_(parameters, config.grad_clip_norm)
             optimizer.step()
-        seconds = _median_seconds(work, steps)
+        seconds, cpu = _median_seconds(work, steps)
         first = first or seconds
         rows.append({"measure": "step", "setting": f"{count} RoIs per image", "median_s": seconds,
-                     "repeats": steps, "ratio_to_first": seconds / first, "threads": threads})
+                     "median_cpu_s": cpu, "repeats": steps, "ratio_to_first": seconds / first, "threads": threads})
     return rows
 
 
@@ -121,8 +129,8 @@ def main() -> None:
         writer.writeheader()
         writer.writerows(rows)
     for row in rows:
-        print(f"{row['measure']:8s} {row['setting']:60s} {row['median_s'] * 1000:8.1f} ms  "
-              f"x{row['ratio_to_first']:.2f}")
+        print(f"{row['measure']:8s} {row['setting']:45s} {row['median_s'] * 1000:8.1f} ms "
+              f"(CPU {row['median_cpu_s'] * 1000:.0f} ms)  x{row['ratio_to_first']:.2f}")
     print(f"wrote {out}")
 
 

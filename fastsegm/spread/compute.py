@@ -23,6 +23,7 @@ would give. Torch-free.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import statistics
@@ -38,6 +39,7 @@ STAT_FIELDS = ("n_seeds", "n_trials", "mean", "std_across_seeds", "std_across_se
 SPREAD_COLUMNS = (*CONFIG_FIELDS, "metric", *STAT_FIELDS, "pretrain_seeds")
 
 
+@functools.lru_cache(maxsize=None)  # one pair per seed count, asked twice for every row
 def std_interval_factors(n: int, coverage: float = 0.95) -> tuple[float, float]:
     """(low, high) such that [low * s, high * s] is the `coverage` confidence interval of a normal
     population's std from the sample std s of n >= 2 values: sqrt((n - 1) / chi2 quantile)."""
