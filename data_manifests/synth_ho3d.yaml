@@ -25,8 +25,9 @@ splits:
     sequences: [BX10, BX11, CD10, CD11, DH10, DH11, GC10, GC11, SB10, SBo11]
     stride: 2
     drop_empty: true
-  test:                  # tiny 250 frames -> 50
-    sequences: [BX14, CD14, DH14, GC14, SB14]
+  test:                  # three sequences a class: tiny 300 frames -> 60, micro 75 -> 15
+    sequences: [BX14, CD14, DH14, GC14, SB14, BX15, CD15, DH15, GC15, SB15,
+                BX16, CD16, DH16, GC16, SB16]
     stride: 5
   val:                   # tiny 200 frames -> 40; also training sequences, as in the real split
     sequences: [BX11, CD11, DH11, GC11, SBo11]

@@ -22,7 +22,7 @@ splits:
     dir: train_real
     scenes: all
     stride: 5
-  test:                  # the keyframes: tiny 90, micro 6
+  test:                  # the keyframes: tiny 48 (12 scenes x 4), micro 6
     dir: test
     keyframes: true
   val:                   # 40 seeded random non-keyframes of the test scenes

@@ -11,7 +11,7 @@ from fastsegm.data import boxes_from_masks, load_manifest, open_split, validate_
 EXPECTED = {
     "synth_feature": {"train": 24, "val": 24, "test": 24},
     "synth_ycbv": {"train": 10, "val": 40, "test": 6},
-    "synth_ho3d": {"train": 13, "val": 4, "test": 5},
+    "synth_ho3d": {"train": 13, "val": 4, "test": 15},
 }
 
 

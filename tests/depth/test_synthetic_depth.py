@@ -33,7 +33,7 @@ def test_every_frame_has_an_ho3d_depth_file_of_its_size(micro_ho3d_root):
             assert depth.mode == "RGB" and depth.size == rgb.size
             assert not np.asarray(depth)[..., 2].any()  # blue unused, as in HO-3D
             count += 1
-    assert count == 50
+    assert count == 100  # 25 training and 75 test frames (micro)
 
 
 def test_depth_masks_score_against_the_known_masks(micro_ho3d_root):
@@ -51,7 +51,7 @@ def test_depth_masks_score_against_the_known_masks(micro_ho3d_root):
     # The fingers in front of the object are in every depth blob (as on the robot), about a
     # fifth of it; sensor glitches make a few frames much worse.
     assert np.mean(ious) > 0.6 and np.median(ious) > 0.65
-    assert len(ious) == 49  # the one empty frame of the first training sequence has no truth
+    assert len(ious) == 99  # the one empty frame of the first training sequence has no truth
 
 
 def test_depth_mask_dataset_trains_through_the_reader(micro_ho3d_root, tmp_path):
@@ -60,10 +60,10 @@ def test_depth_mask_dataset_trains_through_the_reader(micro_ho3d_root, tmp_path)
 
     out = tmp_path / "depth_ho3d"
     summary = write_depth_mask_dataset("synth_ho3d", micro_ho3d_root, out)
-    assert summary["frames"] == 50 and summary["kept"] + summary["dropped"] + summary["no_blob"] == 50
+    assert summary["frames"] == 100 and summary["kept"] + summary["dropped"] + summary["no_blob"] == 100
     assert 0.55 < summary["mean_iou"] < 0.9 and summary["mean_iou_kept"] is not None
     assert json.loads((out / SUMMARY_FILE).read_text())["kept"] == summary["kept"]
-    assert len((out / "depth_masks.csv").read_text().splitlines()) == 51
+    assert len((out / "depth_masks.csv").read_text().splitlines()) == 101
     # The same split file reads both roots; training keeps only the frames with a kept mask.
     splits = tmp_path / "splits"
     write_splits("synth_ho3d", micro_ho3d_root, splits)

@@ -103,11 +103,14 @@ HO3D_PREFIX_CLASSES: dict[str, str] = {
 }
 
 #: Sequences of the HO-3D-like set, in split order. The validation sequences are training
-#: sequences (as in the real split); the test sequences are distinct.
+#: sequences (as in the real split); the test sequences are distinct, three a class (the real
+#: split has one long sequence a class; short synthetic ones vary less within a sequence).
 HO3D_TRAIN_SEQUENCES: tuple[str, ...] = (
     "BX10", "BX11", "CD10", "CD11", "DH10", "DH11", "GC10", "GC11", "SB10", "SBo11")
 HO3D_VAL_SEQUENCES: tuple[str, ...] = ("BX11", "CD11", "DH11", "GC11", "SBo11")
-HO3D_TEST_SEQUENCES: tuple[str, ...] = ("BX14", "CD14", "DH14", "GC14", "SB14")
+HO3D_TEST_SEQUENCES: tuple[str, ...] = (
+    "BX14", "CD14", "DH14", "GC14", "SB14", "BX15", "CD15", "DH15", "GC15", "SB15",
+    "BX16", "CD16", "DH16", "GC16", "SB16")
 
 #: Split strides of the synthetic manifests (global stride of docs/data_formats.md#split-rules).
 YCBV_TRAIN_STRIDE = 5

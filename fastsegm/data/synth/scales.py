@@ -33,7 +33,7 @@ class Scale:
     ho3d_size: tuple[int, int]             # rgb size; seg/ is written at half of it, as in HO-3D v2
     ho3d_train_frames: int                 # frames of a training-only sequence
     ho3d_val_frames: int                   # frames of a sequence that is both train and val
-    ho3d_test_frames: int                  # frames per test sequence
+    ho3d_test_frames: int                  # frames per test sequence (three a class)
     ho3d_empty_frames: int                 # first frames of the first train sequence: object out of view
 
 
@@ -54,7 +54,7 @@ SCALES: dict[str, Scale] = {
         ho3d_size=(128, 96),               # seg 64x48
         ho3d_train_frames=1,               # 5 x 1 + 5 x 4 = 25 frames, stride 2 -> 13 (12 non-empty)
         ho3d_val_frames=4,                 # 5 x 4 = 20 frames, stride 5 -> 4 val images
-        ho3d_test_frames=5,                # 5 x 5 = 25 frames, stride 5 -> 5 test images
+        ho3d_test_frames=5,                # 15 x 5 = 75 frames, stride 5 -> 15 test images
         ho3d_empty_frames=1,
     ),
     "tiny": Scale(
@@ -66,17 +66,22 @@ SCALES: dict[str, Scale] = {
         ycbv_size=(160, 120),
         ycbv_train_scenes=20,
         ycbv_train_frames=50,              # 1000 frames, stride 5 -> 200 train images
-        ycbv_test_scenes=6,
-        # Keyframe step 6 -> 48 test images (8 a scene); 222 others, val draws 40. Step 3 gave 90:
-        # prediction and scoring are per test image and model, about a third of a tiny run's CPU
-        # time at 90, and the 48 hold 193 instances of the 7 classes (test.json, seed 0).
-        ycbv_test_frames=45,
-        ycbv_keyframe_step=6,
+        # All 12 of YCB-Video's test scene ids, 4 keyframes each (frames 1, 13, 25, 37) -> 48 test
+        # images; 396 others, val draws 40. Frames of one scene share their objects, table and
+        # light, so the test set's independent draws are its scenes: 6 scenes of 8 keyframes (the
+        # earlier split, as many images) let one network's luck on one scene move an mAP by points.
+        # More images cost time: prediction and scoring are per test image and model, about a
+        # third of a tiny run's CPU time at 90 test images.
+        ycbv_test_scenes=12,
+        ycbv_test_frames=37,
+        ycbv_keyframe_step=12,
         ycbv_objects=(3, 5),
         ho3d_size=(160, 120),              # seg 80x60
         ho3d_train_frames=40,              # 10 x 40 = 400 frames, stride 2 -> 200 (198 non-empty)
         ho3d_val_frames=40,                # 5 x 40 = 200 frames, stride 5 -> 40 val images
-        ho3d_test_frames=50,               # 5 x 50 = 250 frames, stride 5 -> 50 test images (10 a class)
+        # Three test sequences a class, each its own room, hand and path (one of 50 frames a class
+        # earlier: 50 test images, five independent draws): 15 x 20 = 300 frames, stride 5 -> 60.
+        ho3d_test_frames=20,
         ho3d_empty_frames=4,
     ),
 }
