@@ -204,6 +204,10 @@ class BopReader:
     def parse_line(self, line: str) -> tuple[int, int] | None:
         return parse_bop_line(line)
 
+    def sequence_of(self, key: tuple[int, int]) -> str:
+        """The video a frame belongs to: its scene id (`000048`)."""
+        return f"{key[0]:06d}"
+
     def missing(self, key: tuple[int, int]) -> str | None:
         """Why the frame of a split line cannot be read (no scene, no such frame), or None."""
         scene_id, im = key

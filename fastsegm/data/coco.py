@@ -236,6 +236,10 @@ class CocoReader:
             return None
         return subset, name
 
+    def sequence_of(self, key: tuple[str | None, str]) -> None:
+        """COCO images are independent photographs: none belongs to a video."""
+        return None
+
     def missing(self, key: tuple[str | None, str]) -> str | None:
         """Why the image of a split line cannot be read, or None."""
         subset, name = key

@@ -92,15 +92,23 @@ def write_predictions(path: str | os.PathLike, records: list[dict[str, Any]]) ->
 
 
 def gt_document(dataset, progress: bool = True) -> dict[str, Any]:
-    """The COCO instances document of a SplitDataset (every listed image, even without objects)."""
+    """The COCO instances document of a SplitDataset (every listed image, even without objects).
+
+    An image of a video (a BOP scene, an HO-3D sequence) also names it, `"sequence": "000048"`, so
+    that the bootstrap can redraw whole videos (docs/evaluation.md)."""
     from fastsegm.progress import tqdm
 
+    sequence_of = getattr(dataset, "sequence_of", None)
     images, annotations = [], []
     for index in tqdm(range(len(dataset)), desc=f"export {dataset.split_file.name}",
                       unit="image", disable=not progress, leave=False, stage=True):
         sample = dataset[index]
-        images.append({"id": sample.image_id, "file_name": sample.file_name,
-                       "width": sample.width, "height": sample.height})
+        image = {"id": sample.image_id, "file_name": sample.file_name,
+                 "width": sample.width, "height": sample.height}
+        sequence = sequence_of(sample.image_id) if sequence_of is not None else None
+        if sequence is not None:
+            image["sequence"] = sequence
+        images.append(image)
         rles = encode_masks(sample.masks)
         areas = sample.masks.sum(axis=(1, 2))
         for box, label, rle, area in zip(xyxy_to_xywh(sample.boxes), sample.labels, rles, areas):

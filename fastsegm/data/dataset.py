@@ -146,6 +146,11 @@ class SplitDataset(torch.utils.data.Dataset):
     def __getitem__(self, index: int) -> Sample:
         return self.read_line(self.image_ids[index])
 
+    def sequence_of(self, image_id: int) -> str | None:
+        """The video (BOP scene, HO-3D sequence) of split line `image_id`, None for a format whose
+        images are independent (COCO)."""
+        return self.reader.sequence_of(self.keys[image_id - 1])
+
     def read_line(self, image_id: int) -> Sample:
         """The sample of split line `image_id` (1-based), whether or not the training rules keep it."""
         if not 1 <= image_id <= len(self.lines):

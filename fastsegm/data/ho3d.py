@@ -141,6 +141,10 @@ class Ho3dReader:
     def parse_line(self, line: str) -> tuple[str, int] | None:
         return parse_ho3d_line(line)
 
+    def sequence_of(self, key: tuple[str, int]) -> str:
+        """The video a frame belongs to: its sequence (`BX14`)."""
+        return key[0]
+
     def missing(self, key: tuple[str, int]) -> str | None:
         """Why the frame of a split line cannot be read (no sequence, no such frame), or None."""
         name, fid = key

@@ -13,6 +13,12 @@ is left out of that resample's mean, as a class without ground truth is left out
 
 Every metrics file of one test set with the same seed and resample count uses the same resamples,
 so the intervals of two methods on that test set come from the same redrawn test sets.
+
+The unit redrawn is an image, or a whole video (`sequence`: a BOP scene, an HO-3D sequence): a
+resample then draws as many videos as the test set has, with replacement, and each image counts as
+often as its video was drawn. The frames of one video share its objects, background and light, so
+they err together; redrawn one by one they look like independent draws and the interval comes out
+too narrow (the cluster bootstrap's reason to exist).
 """
 
 from __future__ import annotations
@@ -26,21 +32,44 @@ DEFAULT_RESAMPLES = 1000
 DEFAULT_SEED = 0
 #: The coverage of the intervals.
 LEVEL = 0.95
+#: What a resample redraws: single images, or the videos they come from.
+UNITS = ("image", "sequence")
 #: Elements of one (resamples x detections) block of running sums, to bound memory on large sets.
 BLOCK_ELEMENTS = 1 << 22
 
 
-def resample_weights(num_images: int, resamples: int, seed: int) -> np.ndarray:
-    """How often each image is drawn in each resample: (resamples, num_images) int64, rows summing
-    to num_images. Raises ValueError for a negative count or no image."""
+def resample_weights(num_images: int, resamples: int, seed: int,
+                     groups: np.ndarray | None = None) -> np.ndarray:
+    """How often each image is drawn in each resample: (resamples, num_images) int64.
+
+    groups: None to redraw images (rows sum to num_images), or (num_images,) the index 0..G-1 of
+    each image's video, to redraw G videos with replacement (each image weighs as many as its
+    video's draws). Raises ValueError for a negative count, no image, or groups of another length.
+    """
     if resamples < 0:
         raise ValueError(f"bootstrap resamples must be >= 0, got {resamples}")
     if num_images < 1:
         raise ValueError("a bootstrap needs at least one test image")
+    if groups is None:
+        return _draw_counts(num_images, resamples, seed)
+    groups = np.asarray(groups, np.int64)
+    if groups.shape != (num_images,):
+        raise ValueError(f"bootstrap groups: expected one per image ({num_images}), got shape {groups.shape}")
+    return _draw_counts(int(groups.max()) + 1, resamples, seed)[:, groups]
+
+
+def _draw_counts(num_units: int, resamples: int, seed: int) -> np.ndarray:
+    # (resamples, num_units): how often each unit is drawn when each row draws num_units of them.
     rng = np.random.default_rng(seed)
-    draws = rng.integers(0, num_images, size=(resamples, num_images))
-    flat = draws + (np.arange(resamples) * num_images)[:, None]
-    return np.bincount(flat.ravel(), minlength=resamples * num_images).reshape(resamples, num_images)
+    draws = rng.integers(0, num_units, size=(resamples, num_units))
+    flat = draws + (np.arange(resamples) * num_units)[:, None]
+    return np.bincount(flat.ravel(), minlength=resamples * num_units).reshape(resamples, num_units)
+
+
+def sequence_groups(sequences: tuple[str, ...]) -> np.ndarray:
+    """Each image's video as an index 0..G-1, videos numbered in order of first appearance."""
+    index: dict[str, int] = {}
+    return np.array([index.setdefault(name, len(index)) for name in sequences], np.int64)
 
 
 def weighted_points(ranked_tp: np.ndarray, ranked_image: np.ndarray, num_gt: np.ndarray,

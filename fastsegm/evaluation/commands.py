@@ -18,7 +18,7 @@ _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 #: (a test checks they equal voc_ap.AP_CONVENTIONS, box_iou.BOX_CONVENTIONS and bootstrap's defaults).
 AP_CHOICES = ("devkit", "exact", "authors")
 BOX_CHOICES = ("continuous", "voc", "authors")
-BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED = 1000, 0
+BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, BOOTSTRAP_UNITS = 1000, 0, ("image", "sequence")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,6 +51,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              f"(default {BOOTSTRAP_RESAMPLES}; 0: no intervals, `bootstrap` is null)")
     parser.add_argument("--bootstrap-seed", type=int, default=BOOTSTRAP_SEED, metavar="SEED",
                         help=f"seed of the bootstrap's resamples (default {BOOTSTRAP_SEED})")
+    parser.add_argument("--bootstrap-unit", default="image", choices=BOOTSTRAP_UNITS,
+                        help="what a resample redraws: image (default) or sequence (whole videos: the "
+                             "BOP scene or HO-3D sequence each image of the ground truth names; "
+                             "frames of one video err together, docs/evaluation.md)")
     parser.add_argument("--meta-json", metavar="FILE",
                         help="JSON object of RunMeta fields (run, dataset, method, head, variant, "
                              "trial, seed, n_B, budget_s, shuffle) to store as `meta`")
@@ -86,7 +90,7 @@ def _scoring(args: argparse.Namespace) -> dict[str, Any]:
     if args.bootstrap < 0:
         raise ValueError(f"--bootstrap {args.bootstrap}: expected a number of resamples >= 0")
     return {"ap_convention": args.ap_convention, "bootstrap": args.bootstrap,
-            "bootstrap_seed": args.bootstrap_seed}
+            "bootstrap_seed": args.bootstrap_seed, "bootstrap_unit": args.bootstrap_unit}
 
 
 def _summary(metrics: dict[str, Any]) -> dict[str, float]:

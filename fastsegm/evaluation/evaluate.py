@@ -15,8 +15,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from fastsegm.evaluation.bootstrap import (DEFAULT_RESAMPLES, DEFAULT_SEED, LEVEL, class_means,
-                                           percentile_interval, resample_weights, weighted_points)
+from fastsegm.evaluation.bootstrap import (DEFAULT_RESAMPLES, DEFAULT_SEED, LEVEL, UNITS, class_means,
+                                           percentile_interval, resample_weights, sequence_groups,
+                                           weighted_points)
 from fastsegm.evaluation.box_iou import check_convention
 from fastsegm.evaluation.coco_crosscheck import coco_average_precision
 from fastsegm.evaluation.ground_truth import GroundTruth, load_ground_truth
@@ -51,12 +52,25 @@ def resolve_box_convention(ap_convention: str, box_convention: str | None) -> st
     return box_convention
 
 
+def _bootstrap_groups(truth: GroundTruth, unit: str) -> np.ndarray | None:
+    """None to redraw images; each image's video index to redraw videos. ValueError when the ground
+    truth names no videos."""
+    if unit == "image":
+        return None
+    if truth.sequences is None:
+        raise ValueError(f"{truth.source}: its images name no 'sequence', so the bootstrap cannot redraw "
+                         "videos; export the ground truth again (`fastsegm export-gt` names the BOP "
+                         "scene or HO-3D sequence of each image) or redraw images")
+    return sequence_groups(truth.sequences)
+
+
 def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
              predictions: Sequence[Any] | str | os.PathLike,
              box_convention: str | None = None,
              meta: RunMeta | Mapping[str, Any] | None = None,
              coco: bool = True, progress: bool = True, ap_convention: str = "devkit",
-             bootstrap: int = DEFAULT_RESAMPLES, bootstrap_seed: int = DEFAULT_SEED) -> dict[str, Any]:
+             bootstrap: int = DEFAULT_RESAMPLES, bootstrap_seed: int = DEFAULT_SEED,
+             bootstrap_unit: str = "image") -> dict[str, Any]:
     """Score COCO results against COCO instances ground truth.
 
     gt: a COCO instances dict or JSON path (segmentations as polygons or RLE), or a GroundTruth
@@ -67,6 +81,8 @@ def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
     coco: run the pycocotools cross-check (most of the time on a large test set). progress: show a
     tqdm bar. ap_convention: "devkit", "exact" or "authors" (`fastsegm.evaluation.voc_ap`).
     bootstrap: resamples of the test images for the intervals (0: none). bootstrap_seed: their seed.
+    bootstrap_unit: "image" (redraw images) or "sequence" (redraw the videos of the ground truth's
+    `sequence` entries, `fastsegm.evaluation.bootstrap`).
 
     Returns {mAP50_bbox, mAP50_segm, mAP70_bbox, mAP70_segm (percent; mean over the classes that
     have ground truth), per_class {name: {category_id, num_gt, num_detections, AP50_bbox, ...}}
@@ -74,7 +90,8 @@ def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
     interpolated precisions, percent, the mean over the classes with ground truth], ...} (and each
     class's own under per_class.NAME.pr_curves, null without ground truth), num_images, num_gt, num_detections,
     num_classes_with_gt, box_convention, ap_convention, ap ("voc07_11point"), bootstrap {resamples,
-    seed, level, intervals {mAP50_bbox: [low, high], ...}} or None, coco {AP50_bbox, ...} or None,
+    seed, level, unit, units (how many images or videos a resample draws), intervals {mAP50_bbox:
+    [low, high], ...}} or None, coco {AP50_bbox, ...} or None,
     meta}. Raises FileNotFoundError / ValueError (naming the entry) for missing or bad input.
     """
     box_convention = resolve_box_convention(ap_convention, box_convention)
@@ -82,6 +99,8 @@ def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
         raise ValueError(f"bootstrap resamples must be an integer >= 0, got {bootstrap!r}")
     if isinstance(bootstrap_seed, bool) or not isinstance(bootstrap_seed, (int, np.integer)) or bootstrap_seed < 0:
         raise ValueError(f"bootstrap seed must be an integer >= 0, got {bootstrap_seed!r}")
+    if bootstrap_unit not in UNITS:
+        raise ValueError(f"bootstrap unit must be one of {UNITS}, got {bootstrap_unit!r}")
     run_meta = meta if isinstance(meta, RunMeta) else RunMeta.from_dict(meta or {})
     started = time.perf_counter()
     truth = gt if isinstance(gt, GroundTruth) else load_ground_truth(gt)
@@ -94,9 +113,10 @@ def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
                          "evaluator indexes classes by label (0, 1, ...), so its convention needs ids >= 0")
     matches = best_matches(truth, dets, box_convention, progress=progress, float32=authors)
     num_images = int(truth.image_ids.size)
+    groups = _bootstrap_groups(truth, bootstrap_unit) if bootstrap else None
     # Row 0: the test set itself; rows 1..: the bootstrap's resampled test sets.
     weights = np.vstack([np.ones((1, num_images), np.int64),
-                         resample_weights(num_images, int(bootstrap), bootstrap_seed)])
+                         resample_weights(num_images, int(bootstrap), bootstrap_seed, groups)])
     aps, points = class_curves(truth, dets, matches, ap_convention, weights)
     num_gt = _gt_per_image(truth).sum(axis=0)
     per_class: dict[str, dict[str, Any]] = {
@@ -126,6 +146,8 @@ def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
         ap_convention=ap_convention,
         ap="voc07_11point",
         bootstrap={"resamples": int(bootstrap), "seed": int(bootstrap_seed), "level": LEVEL,
+                   "unit": bootstrap_unit,
+                   "units": num_images if groups is None else int(groups.max()) + 1,
                    "intervals": {key: intervals[key] for key in METRIC_KEYS}} if bootstrap else None,
         coco=coco_average_precision(truth, dets, IOU_THRESHOLDS) if coco else None,
         meta=run_meta.to_dict(),

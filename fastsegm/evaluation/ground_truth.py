@@ -26,7 +26,9 @@ class GroundTruth:
     (K,) int64 ascending and `category_names` (K names). Annotations, N of them, in file order:
     `image_id`, `category_id`, `iscrowd` (N,) int64; `boxes_xywh` (N, 4) float64 COCO
     `[x, y, w, h]`; `rles` N compressed RLE dicts of the full image; `areas` (N,) mask areas.
-    `source` names the file (or "ground truth") in messages.
+    `source` names the file (or "ground truth") in messages. `sequences`: the video of each image
+    (its `sequence` entry, written by `fastsegm export-gt` for BOP and HO-3D), or None when the
+    images name none.
     """
 
     image_ids: np.ndarray
@@ -41,6 +43,7 @@ class GroundTruth:
     rles: list[dict[str, Any]]
     areas: np.ndarray
     source: str
+    sequences: tuple[str, ...] | None = None
 
     def image_sizes(self) -> dict[int, tuple[int, int]]:
         """image id -> (height, width)."""
@@ -79,6 +82,7 @@ def load_ground_truth(gt: Mapping[str, Any] | str | os.PathLike) -> GroundTruth:
         if image["id"] in sizes:
             raise ValueError(f"{name}: duplicate image id {image['id']}")
         sizes[int(image["id"])] = (int(image["height"]), int(image["width"]))
+    sequences = _image_sequences(data["images"], source)
 
     names: dict[int, str] = {}
     for i, category in enumerate(data["categories"]):
@@ -133,4 +137,21 @@ def load_ground_truth(gt: Mapping[str, Any] | str | os.PathLike) -> GroundTruth:
         category_names=tuple(names[c] for c in order),
         image_id=image_id, category_id=category_id, iscrowd=iscrowd, boxes_xywh=boxes,
         rles=rles, areas=areas.astype(np.float64),
-        source=source)
+        source=source, sequences=sequences)
+
+
+def _image_sequences(images: list, source: str) -> tuple[str, ...] | None:
+    # Every image names its video or none does: a test set half of whose images would be redrawn
+    # as videos and half one by one has no single resampling unit.
+    named = ["sequence" in image for image in images]
+    if not any(named):
+        return None
+    if not all(named):
+        i = named.index(False)
+        raise ValueError(f"{source}: images[{i}] names no 'sequence' while images[{named.index(True)}] "
+                         "does: every image names its video or none does")
+    for i, image in enumerate(images):
+        if not isinstance(image["sequence"], str) or not image["sequence"]:
+            raise ValueError(f"{source}: images[{i}]: 'sequence' must be a non-empty string, "
+                             f"got {image['sequence']!r}")
+    return tuple(image["sequence"] for image in images)

@@ -41,6 +41,11 @@ class SeenClassView:
     def __len__(self) -> int:
         return len(self.indices)
 
+    def sequence_of(self, image_id: int) -> str | None:
+        """The video of split line `image_id`, as the dataset's (None where it has none)."""
+        sequence_of = getattr(self.dataset, "sequence_of", None)
+        return None if sequence_of is None else sequence_of(image_id)
+
     def __getitem__(self, index: int) -> Any:
         sample = self.dataset[self.indices[index]]
         keep = [k for k, label in enumerate(sample.labels) if int(label) in self.seen]

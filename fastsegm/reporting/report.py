@@ -214,7 +214,7 @@ def _claims_section(report: Report, spec: Mapping[str, Any]) -> list[str]:
              "data, so the claim is not established. *n = 1*: the verdict rests on a single trial, whose spread is "
              "unknown (std 0, so tol is the floor alone). "
              "A check that one method's mAP is higher (or lower) than another's also needs their bootstrap 95 % "
-             "intervals over test images to be disjoint, where the files carry intervals (docs/evaluation.md); "
+             "intervals over the test set to be disjoint, where the files carry intervals (docs/evaluation.md); "
              "the numbers say which way each was decided. "
              "The last column gives the verdict of the same checks on the paper's numbers of the real counterpart. "
              "Whether a verdict survives another pre-trained network is what `snakemake --cores 2 spread` asks "

@@ -4,7 +4,7 @@
 each mAP and the pycocotools cross-check (docs/evaluation.md). The report reads them from a metrics
 JSON (`from_metrics_json`) or from a results.csv row (`from_results_row`) into the same flat,
 checked fields: `mAP50_segm_ci_low` / `_ci_high` etc. (percent), `coco_AP50_bbox` etc. (percent),
-and an `evaluation` dict {ap_convention, box_convention, ci_resamples, ci_seed, ci_level}. Every
+and an `evaluation` dict {ap_convention, box_convention, ci_resamples, ci_seed, ci_level, ci_unit}. Every
 one is optional (files written before they existed, or scored with --no-coco / --bootstrap 0) and
 then None; a value that is there but malformed raises ValueError naming the file and the field.
 `conventions_text` states, for the report, which conventions its numbers use.
@@ -16,6 +16,7 @@ import math
 from collections import Counter
 from typing import Any, Iterable, Mapping
 
+from fastsegm.evaluation.bootstrap import UNITS
 from fastsegm.evaluation.box_iou import BOX_CONVENTIONS
 from fastsegm.evaluation.voc_ap import AP_CONVENTIONS
 from fastsegm.reporting.collect import METRIC_KEYS, checked_percent
@@ -34,7 +35,7 @@ STREAM_KEYS = ("stream_rate_fps", "stream_extraction_fps", "stream_kept_up", "la
 #: Every optional number a results row adds to the four mAPs.
 EXTRA_KEYS = CI_KEYS + COCO_KEYS + SPEED_KEYS + STREAM_KEYS
 #: How a file was scored (results.csv columns; `record["evaluation"]`).
-EVALUATION_FIELDS = ("ap_convention", "box_convention", "ci_resamples", "ci_seed", "ci_level")
+EVALUATION_FIELDS = ("ap_convention", "box_convention", "ci_resamples", "ci_seed", "ci_level", "ci_unit")
 
 
 def _percent_or_none(value: Any, where: str) -> float | None:
@@ -121,7 +122,10 @@ def from_metrics_json(data: Mapping[str, Any], path: str) -> dict[str, Any]:
         "box_convention": _choice(data.get("box_convention"), BOX_CONVENTIONS, f"{path}: box_convention"),
         "ci_resamples": _count((boot or {}).get("resamples"), f"{path}: bootstrap.resamples"),
         "ci_seed": _count((boot or {}).get("seed"), f"{path}: bootstrap.seed"),
-        "ci_level": _level((boot or {}).get("level"), f"{path}: bootstrap.level")}
+        "ci_level": _level((boot or {}).get("level"), f"{path}: bootstrap.level"),
+        # Files written before the unit was recorded redrew images.
+        "ci_unit": _choice((boot or {}).get("unit", "image" if boot else None), UNITS,
+                           f"{path}: bootstrap.unit")}
     return out
 
 
@@ -142,7 +146,8 @@ def from_results_row(row: Mapping[str, Any], where: str) -> dict[str, Any]:
         "box_convention": _choice(row.get("box_convention"), BOX_CONVENTIONS, f"{where}: box_convention"),
         "ci_resamples": _count(row.get("ci_resamples"), f"{where}: ci_resamples"),
         "ci_seed": _count(row.get("ci_seed"), f"{where}: ci_seed"),
-        "ci_level": _level(row.get("ci_level"), f"{where}: ci_level")}
+        "ci_level": _level(row.get("ci_level"), f"{where}: ci_level"),
+        "ci_unit": _choice(row.get("ci_unit"), UNITS, f"{where}: ci_unit")}
     return out
 
 
@@ -166,7 +171,9 @@ def conventions_text(records: list[Mapping[str, Any]]) -> list[str]:
         f"{_tally(e.get('ap_convention') for e in evaluation)} (devkit: recall against the float thresholds "
         "of np.arange(0, 1.1, 0.1); exact: recall >= k/10 in integers; authors: the authors' evaluator bit "
         f"for bit); box IoU convention {_tally(e.get('box_convention') for e in evaluation)}",
-        f"- intervals: [low, high] beside a mean is a percentile bootstrap interval over test images (coverage "
+        "- intervals: [low, high] beside a mean is a percentile bootstrap interval over the test set, "
+        f"redrawing {_tally(e.get('ci_unit') for e in evaluation)} units (image: test images one by one; "
+        "sequence: whole videos, whose frames err together; coverage "
         f"{level}, {_tally(e.get('ci_resamples') for e in evaluation)} resamples, seed "
         f"{_tally(e.get('ci_seed') for e in evaluation)}); over several trials, the mean of the trials' bounds",
         f"- COCO cross-check: pycocotools' AP at IoU 0.5 / 0.7 (101 recall points, continuous boxes) in the "

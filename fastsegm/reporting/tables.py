@@ -29,8 +29,8 @@ COLUMNS = ["Method", "Source", "Trials", *METRIC_HEADERS.values(), "Train Time",
 #: The all-methods tables: the COCO cross-check beside the VOC07 columns.
 ALL_COLUMNS = COLUMNS[:7] + list(COCO_HEADERS.values()) + COLUMNS[7:]
 STD_NOTE = "Mean ± population std (ddof = 0) over n trials."
-CI_NOTE = ("[low, high]: percentile bootstrap 95 % interval over test images, the mean of the trials' bounds "
-           "(docs/evaluation.md).")
+CI_NOTE = ("[low, high]: percentile bootstrap 95 % interval over the test set (test images or whole videos "
+           "redrawn: the scoring lines of the report), the mean of the trials' bounds (docs/evaluation.md).")
 COCO_NOTE = ("COCO APs: pycocotools' AP at IoU 0.5 / 0.7 of the same predictions (101 recall points, continuous "
              "boxes), a cross-check of the VOC07 columns; '—' where the files were scored with --no-coco.")
 

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
-from fastsegm.data import boxes_from_masks, load_manifest, open_split, validate_dataset, write_splits
+from fastsegm.data import boxes_from_masks, export_gt, load_manifest, open_split, validate_dataset, write_splits
+from fastsegm.data.synth import catalogue as cat
 
 # split sizes at the micro scale (see fastsegm/data/synth/scales.py)
 EXPECTED = {
@@ -48,3 +51,21 @@ def test_samples_have_consistent_masks_boxes_and_labels(micro_root, split_dir, n
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_validate_finds_no_problem(micro_root, name):
     assert validate_dataset(name, micro_root / name, progress=False) == []
+
+
+# The video each test image comes from: the BOP scene, the HO-3D sequence; COCO images have none.
+TEST_VIDEOS = {"synth_feature": None, "synth_ycbv": ["000048", "000049"],
+               "synth_ho3d": sorted(cat.HO3D_TEST_SEQUENCES)}
+
+
+@pytest.mark.parametrize("name", sorted(TEST_VIDEOS))
+def test_exported_ground_truth_names_each_images_video(micro_root, split_dir, name, tmp_path):
+    export_gt(name, micro_root / name, split_dir / name / "test.txt", tmp_path / "gt.json", progress=False)
+    images = json.loads((tmp_path / "gt.json").read_text())["images"]
+    videos = [image.get("sequence") for image in images]
+    if TEST_VIDEOS[name] is None:
+        assert set(videos) == {None}
+    else:
+        assert sorted(set(videos)) == TEST_VIDEOS[name]
+        # A split line starts with its video: `000048 000001`, `BX14/0000`.
+        assert all(image["file_name"].startswith(image["sequence"]) for image in images)

@@ -147,3 +147,4 @@ def test_cli_choices_are_the_modules():
     assert commands.BOX_CHOICES == tuple(BOX_CONVENTIONS)
     assert (commands.BOOTSTRAP_RESAMPLES, commands.BOOTSTRAP_SEED) == (bootstrap.DEFAULT_RESAMPLES,
                                                                        bootstrap.DEFAULT_SEED)
+    assert commands.BOOTSTRAP_UNITS == bootstrap.UNITS

@@ -128,7 +128,7 @@ def test_tables_hold_every_model_class_and_timing_row(folder, tmp_path, capsys):
     assert first["predict_fps"] == "" and second["predict_fps"] == "6.25"   # no speed file for nB2
     # How each file was scored, and the bootstrap intervals (empty where scored with --bootstrap 0).
     assert (first["ap_convention"], first["box_convention"], first["ci_resamples"], first["ci_seed"],
-            first["ci_level"]) == ("devkit", "continuous", "1000", "0", "0.95")
+            first["ci_level"], first["ci_unit"]) == ("devkit", "continuous", "1000", "0", "0.95", "image")
     assert (first["mAP50_segm_ci_low"], first["mAP50_segm_ci_high"]) == ("35.5", "44.5")
     assert first["mAP70_segm_ci_low"] == "" and second["mAP50_segm_ci_low"] == "" and second["ci_resamples"] == ""
     header, per_class = _csv(out / "per_class.csv")
@@ -144,7 +144,7 @@ def test_tables_hold_every_model_class_and_timing_row(folder, tmp_path, capsys):
     assert record["path"].endswith("results.csv:2 (model_nB2)")
     assert (record["mAP50_segm_ci_low"], record["mAP50_segm_ci_high"], record["coco_AP70_segm"]) == (35.5, 44.5, 44.0)
     assert record["evaluation"] == {"ap_convention": "devkit", "box_convention": "continuous", "ci_resamples": 1000,
-                                    "ci_seed": 0, "ci_level": 0.95}
+                                    "ci_seed": 0, "ci_level": 0.95, "ci_unit": "image"}
     assert read_results_csv(out / "results.csv")[1]["mAP50_segm_ci_low"] is None
     assert record["predict_fps"] is None and read_results_csv(out / "results.csv")[1]["predict_fps"] == 6.25
     typed = read_timings_csv(out / "timings.csv")
@@ -175,13 +175,14 @@ def _break(folder, how):
         data["per_class"]["mug"]["AP50_bbox"] = "high"
         metrics.write_text(json.dumps(data))
         return str(metrics), "per_class.mug.AP50_bbox = 'high'"
-    if how in ("bad interval", "bad bootstrap", "bad convention", "lone bound", "bad level"):
+    if how in ("bad interval", "bad bootstrap", "bad convention", "lone bound", "bad level", "bad unit"):
         data = json.loads(metrics.read_text())
         where = {"bad interval": ("bootstrap.intervals.mAP50_segm", "has its low bound above its high bound"),
                  "bad bootstrap": ("bootstrap", "expected an object with 'intervals' or null"),
                  "bad convention": ("ap_convention = 'rational'", r"expected one of \['devkit', 'exact', 'authors'\]"),
                  "lone bound": ("bootstrap.intervals.mAP50_bbox", r"expected \[low, high\] \(percent\) or null"),
-                 "bad level": ("bootstrap.level = 95", "expected a coverage between 0 and 1")}[how]
+                 "bad level": ("bootstrap.level = 95", "expected a coverage between 0 and 1"),
+                 "bad unit": ("bootstrap.unit = 'scene'", r"expected one of \['image', 'sequence'\]")}[how]
         if how == "bad interval":
             data["bootstrap"]["intervals"]["mAP50_segm"] = [50.0, 40.0]
         elif how == "bad bootstrap":
@@ -190,6 +191,8 @@ def _break(folder, how):
             data["ap_convention"] = "rational"
         elif how == "lone bound":
             data["bootstrap"]["intervals"]["mAP50_bbox"] = [30.0]
+        elif how == "bad unit":
+            data["bootstrap"]["unit"] = "scene"
         else:
             data["bootstrap"]["level"] = 95
         metrics.write_text(json.dumps(data))
@@ -213,7 +216,7 @@ def _break(folder, how):
 
 
 @pytest.mark.parametrize("how", ["missing metrics", "not metrics", "bad mAP", "bad per-class AP", "bad interval",
-                                 "bad bootstrap", "bad convention", "lone bound", "bad level", "missing timing",
+                                 "bad bootstrap", "bad convention", "lone bound", "bad level", "bad unit", "missing timing",
                                  "not timing", "repeated timing", "same meta"])
 def test_bad_input_is_named_and_nothing_is_written(folder, tmp_path, capsys, how):
     out = tmp_path / "out"
@@ -243,7 +246,7 @@ def test_results_table_reader_names_bad_rows(folder, tmp_path):
     older = tmp_path / "older.csv"
     with open(older, "w", newline="") as handle:
         kept = [h for h in header if "_ci_" not in h and h not in ("ap_convention", "ci_resamples", "ci_seed",
-                                                                   "ci_level", "box_convention")]
+                                                                   "ci_level", "ci_unit", "box_convention")]
         writer = csv.DictWriter(handle, kept, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)

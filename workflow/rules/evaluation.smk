@@ -56,6 +56,7 @@ for _group in PLAN.training_groups():
         params:
             pred=f"{_folder}/predictions",
             out=f"{_folder}/metrics",
+            unit=SETTINGS["bootstrap_unit"],
         log:
             f"{R}/logs/evaluate_predictions/{_tag}_trial{{trial}}.log",
         benchmark:
@@ -66,7 +67,7 @@ for _group in PLAN.training_groups():
             runtime=minutes(10, 120),
         shell:
             "fastsegm evaluate --gt {input.gt} --models {input.index} --pred-dir {params.pred}"
-            " --out-dir {params.out} > {log} 2>&1"
+            " --out-dir {params.out} --bootstrap-unit {params.unit} > {log} 2>&1"
 
 
 rule tabulate_results:

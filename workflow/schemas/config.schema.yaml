@@ -181,6 +181,13 @@ properties:
   ho3d_root: {type: [string, "null"], default: null, description: "Shortcut for datasets.ho3d.root (`--config ho3d_root=DIR`)."}
   coco_weights: {type: [string, "null"], default: null, description: "Shortcut for pretrain.weights: the COCO Mask R-CNN weights file."}
   device: {type: [string, "null"], default: null, description: "torch device of every job (null: cuda when available, else cpu)."}
+  bootstrap_unit:
+    enum: [image, sequence]
+    default: image
+    description: >-
+      What the bootstrap intervals of the test metrics redraw (`fastsegm evaluate --bootstrap-unit`):
+      single test images, or whole videos (BOP scenes, HO-3D sequences), whose frames err together
+      (docs/evaluation.md#bootstrap-intervals-over-test-images).
   threads:
     type: object
     additionalProperties: false
