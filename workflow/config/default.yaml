@@ -35,6 +35,13 @@ pretrain:
     # validation losses on the 40 val images every 100 steps, outside the training clock.
     val_every: 100
 
+# The bootstrap intervals of every test mAP redraw whole test videos (BOP scenes, HO-3D
+# sequences), not single frames: the frames of one video err together, so redrawn one by one they
+# give too narrow an interval (docs/evaluation.md#bootstrap-intervals-over-test-images). The
+# synthetic test splits have 12 scenes and three sequences a class; the schema's default, image,
+# suits a split with one video a class (the real HO-3D's).
+bootstrap_unit: sequence
+
 # Torch threads per job: one per job lets Snakemake run two jobs side by side on 2 cores.
 threads: {pretrain: 2, train: 1, finetune: 1, predict: 1}
 

@@ -21,6 +21,8 @@ pretrain:
                      rpn_post_nms_top_n_train: 100, box_batch_size_per_image: 32}
 
 threads: {pretrain: 1, train: 1, finetune: 1, predict: 1}
+# As the tiny scale: the bootstrap redraws test videos (two scenes here: the wiring, not the widths).
+bootstrap_unit: sequence
 
 methods:
   # Two trials of Ours (the mean +- std and per-trial seeds are wired), one of everything else:

@@ -20,6 +20,9 @@ coco_weights: null   # maskrcnn_resnet50_fpn_coco-bf2d0c1e.pth (torchvision's CO
 pretrain: {preset: r50_fpn, require_weights: true, seed: 0}
 device: cuda
 threads: {pretrain: 4, train: 4, finetune: 4, predict: 4}
+# The bootstrap redraws test images: HO-3D's test split has one sequence per object, and
+# redrawing videos would drop or repeat whole classes (docs/evaluation.md).
+bootstrap_unit: image
 
 methods:
   ours:           {protocol: ours, head: falkon, label: Ours, color: "#d62728"}
