@@ -4,9 +4,9 @@
 each mAP and the pycocotools cross-check (docs/evaluation.md). The report reads them from a metrics
 JSON (`from_metrics_json`) or from a results.csv row (`from_results_row`) into the same flat,
 checked fields: `mAP50_segm_ci_low` / `_ci_high` etc. (percent), `coco_AP50_bbox` etc. (percent),
-and an `evaluation` dict {ap_convention, box_convention, ci_resamples, ci_seed, ci_level, ci_unit}. Every
-one is optional (files written before they existed, or scored with --no-coco / --bootstrap 0) and
-then None; a value that is there but malformed raises ValueError naming the file and the field.
+and an `evaluation` dict {ap_convention, box_convention, ci_resamples, ci_seed, ci_level,
+ci_unit}. Every one is optional (files written before they existed, or scored with --no-coco /
+--bootstrap 0) and then None; a value that is there but malformed raises ValueError naming the file and the field.
 `conventions_text` states, for the report, which conventions its numbers use.
 """
 

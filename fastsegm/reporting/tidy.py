@@ -6,9 +6,10 @@ reads only its tables (`load_tables`). Torch-free.
 results.csv: one row per metrics file: the RunMeta fields, `model` (the metrics file's stem, which
 is the model's name), the four VOC07 mAPs, their bootstrap intervals (`mAP50_bbox_ci_low`,
 `mAP50_bbox_ci_high`, ...), the pycocotools cross-check (`coco_AP50_bbox`, ...), counts, how the
-file was scored (`box_convention`, `ap_convention`, `ci_resamples`, `ci_seed`, `ci_level`, `ci_unit`), and
-`train_time_s` / `after_acquisition_s` from the join rule of `fastsegm.reporting.runs`, for readers
-of the table; the report recomputes them from timings.csv with the same function. Optional values
+file was scored (`box_convention`, `ap_convention`, `ci_resamples`, `ci_seed`, `ci_level`,
+`ci_unit`), and `train_time_s` / `after_acquisition_s` from the join rule of
+`fastsegm.reporting.runs`, for readers of the table; the report recomputes them from timings.csv
+with the same function. Optional values
 are empty where the file has none (scored with --no-coco or --bootstrap 0, or written before they
 existed): the columns are always there, so the table's schema does not depend on how it was
 scored. The columns are listed in docs/workflow.md.

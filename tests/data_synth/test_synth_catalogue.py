@@ -14,8 +14,10 @@ from fastsegm.data.synth import catalogue as cat
 from fastsegm.data.synth.shapes import SHAPES, TEXTURES, circumscribed_radius, inscribed_radius
 from fastsegm.data.synth.shapes import shape_mask, texture_weight
 
+
 def _manifest(name):
     return yaml.safe_load((manifests_dir() / f"{name}.yaml").read_text())
+
 
 def test_manifests_match_catalogue():
     feature, ycbv, ho3d = _manifest("synth_feature"), _manifest("synth_ycbv"), _manifest("synth_ho3d")
@@ -32,6 +34,7 @@ def test_manifests_match_catalogue():
     assert splits["val"]["stride"] == splits["test"]["stride"] == cat.HO3D_EVAL_STRIDE
     assert ycbv["splits"]["train"]["stride"] == cat.YCBV_TRAIN_STRIDE
 
+
 def test_target_classes_disjoint_from_feature_classes():
     feature = {a.name for a in cat.FEATURE_CLASSES}
     assert not feature & {a.name for a in cat.YCBV_CLASSES}
@@ -40,15 +43,18 @@ def test_target_classes_disjoint_from_feature_classes():
     looks = {(a.shape, a.texture, a.colours) for a in cat.FEATURE_CLASSES}
     assert not looks & {(a.shape, a.texture, a.colours) for a in cat.YCBV_CLASSES}
 
+
 def test_targets_reuse_the_feature_vocabulary():
     for appearance in cat.YCBV_CLASSES:
         assert appearance.shape in {a.shape for a in cat.FEATURE_CLASSES}
         assert appearance.texture in {a.texture for a in cat.FEATURE_CLASSES}
 
+
 def test_colour_alone_does_not_name_a_target_class():
     palettes = [a.colours for a in cat.YCBV_CLASSES]
     shared = [p for p in palettes if palettes.count(p) > 1]
     assert len(shared) >= 4  # at least two pairs differ only by shape or texture
+
 
 def test_ho3d_sequences():
     assert set(cat.HO3D_VAL_SEQUENCES) <= set(cat.HO3D_TRAIN_SEQUENCES)
@@ -60,6 +66,7 @@ def test_ho3d_sequences():
     with pytest.raises(ValueError, match=r"sequence 'XY3': prefix 'XY' is not one of"):
         cat.sequence_class("XY3")
 
+
 @pytest.mark.parametrize("shape", sorted(SHAPES))
 def test_shape_radii(shape):
     grid = np.linspace(-1.3, 1.3, 261)
@@ -69,6 +76,7 @@ def test_shape_radii(shape):
     assert mask.any() and not (mask & (r > circumscribed_radius(shape) + 1e-9)).any()
     assert mask[r < inscribed_radius(shape) - 0.02].all()
 
+
 @pytest.mark.parametrize("texture", TEXTURES)
 def test_textures_are_two_tone_except_plain(texture):
     grid = np.linspace(-1, 1, 101)
@@ -77,6 +85,7 @@ def test_textures_are_two_tone_except_plain(texture):
     inside = shape_mask("disc", u, v)
     values = set(np.unique(weight[inside]).tolist())
     assert values == ({0.0} if texture == "plain" else {0.0, 1.0})
+
 
 def test_unknown_vocabulary_is_an_error():
     with pytest.raises(ValueError, match="unknown shape 'blob'"):

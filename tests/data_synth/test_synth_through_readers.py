@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from fastsegm.data import boxes_from_masks, export_gt, load_manifest, open_split, validate_dataset, write_splits
+from fastsegm.data import (boxes_from_masks, export_gt, load_manifest, open_split, validate_dataset,
+                           write_splits)
 from fastsegm.data.synth import catalogue as cat
 
 # split sizes at the micro scale (see fastsegm/data/synth/scales.py)

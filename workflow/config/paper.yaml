@@ -21,7 +21,8 @@ pretrain: {preset: r50_fpn, require_weights: true, seed: 0}
 device: cuda
 threads: {pretrain: 4, train: 4, finetune: 4, predict: 4}
 # The bootstrap redraws test images: HO-3D's test split has one sequence per object, and
-# redrawing videos would drop or repeat whole classes (docs/evaluation.md).
+# redrawing videos would drop or repeat whole classes (docs/evaluation.md). The key holds for the
+# whole run; YCB-Video's 12 test scenes alone would allow `sequence`.
 bootstrap_unit: image
 
 methods:

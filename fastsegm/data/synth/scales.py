@@ -68,10 +68,11 @@ SCALES: dict[str, Scale] = {
         ycbv_train_frames=50,              # 1000 frames, stride 5 -> 200 train images
         # All 12 of YCB-Video's test scene ids, 4 keyframes each (frames 1, 13, 25, 37) -> 48 test
         # images; 396 others, val draws 40. Frames of one scene share their objects, table and
-        # light, so the test set's independent draws are its scenes: 6 scenes of 8 keyframes (the
-        # earlier split, as many images) let one network's luck on one scene move an mAP by points.
-        # More images cost time: prediction and scoring are per test image and model, about a
-        # third of a tiny run's CPU time at 90 test images.
+        # light, so the test set's independent draws are its scenes: with 6 scenes of 8 keyframes
+        # (the earlier split) the 95 % interval of Ours' mAP50 segm, scenes redrawn, was 25.6
+        # points wide, with these 12 x 4 14.4 (docs/claims.md#the-test-splits). More images cost
+        # time: prediction and scoring are per test image and model, about a third of a tiny
+        # run's CPU time at 90 test images.
         ycbv_test_scenes=12,
         ycbv_test_frames=37,
         ycbv_keyframe_step=12,
@@ -79,8 +80,9 @@ SCALES: dict[str, Scale] = {
         ho3d_size=(160, 120),              # seg 80x60
         ho3d_train_frames=40,              # 10 x 40 = 400 frames, stride 2 -> 200 (198 non-empty)
         ho3d_val_frames=40,                # 5 x 40 = 200 frames, stride 5 -> 40 val images
-        # Three test sequences a class, each its own room, hand and path (one of 50 frames a class
-        # earlier: 50 test images, five independent draws): 15 x 20 = 300 frames, stride 5 -> 60.
+        # Three test sequences a class, each its own room, hand and path: 15 x 20 = 300 frames,
+        # stride 5 -> 60. One of 50 frames a class earlier (50 images, five independent draws):
+        # interval of Ours' mAP50 segm, sequences redrawn, 48.9 points wide, now 30.3.
         ho3d_test_frames=20,
         ho3d_empty_frames=4,
     ),
