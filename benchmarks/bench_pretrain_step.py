@@ -71,8 +71,8 @@ def pooling_rows(repeats: int, threads: int) -> list[dict]:
             seconds, cpu = _median_seconds(work, repeats)
             first = first or seconds
             rows.append({"measure": "roi_pool", "setting": f"{name}, {4 * per_image} boxes, {size}x{size}",
-                         "median_s": seconds, "median_cpu_s": cpu, "repeats": repeats, "ratio_to_first": seconds / first,
-                         "threads": threads})
+                         "median_s": seconds, "median_cpu_s": cpu, "repeats": repeats,
+                         "ratio_to_first": seconds / first, "threads": threads})
     return rows
 
 
@@ -102,7 +102,8 @@ def step_rows(root: str, split: str, rois: list[int], steps: int, threads: int) 
         seconds, cpu = _median_seconds(work, steps)
         first = first or seconds
         rows.append({"measure": "step", "setting": f"{count} RoIs per image", "median_s": seconds,
-                     "median_cpu_s": cpu, "repeats": steps, "ratio_to_first": seconds / first, "threads": threads})
+                     "median_cpu_s": cpu, "repeats": steps, "ratio_to_first": seconds / first,
+                     "threads": threads})
     return rows
 
 

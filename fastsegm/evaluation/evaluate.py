@@ -52,9 +52,11 @@ def resolve_box_convention(ap_convention: str, box_convention: str | None) -> st
     return box_convention
 
 
-def _bootstrap_groups(truth: GroundTruth, unit: str) -> np.ndarray | None:
-    """None to redraw images; each image's video index to redraw videos. ValueError when the ground
-    truth names no videos."""
+def bootstrap_groups(truth: GroundTruth, unit: str) -> np.ndarray | None:
+    """None to redraw images; each image's video index to redraw videos. ValueError for an unknown
+    unit, or videos asked of a ground truth that names none."""
+    if unit not in UNITS:
+        raise ValueError(f"bootstrap unit must be one of {UNITS}, got {unit!r}")
     if unit == "image":
         return None
     if truth.sequences is None:
@@ -99,7 +101,7 @@ def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
         raise ValueError(f"bootstrap resamples must be an integer >= 0, got {bootstrap!r}")
     if isinstance(bootstrap_seed, bool) or not isinstance(bootstrap_seed, (int, np.integer)) or bootstrap_seed < 0:
         raise ValueError(f"bootstrap seed must be an integer >= 0, got {bootstrap_seed!r}")
-    if bootstrap_unit not in UNITS:
+    if bootstrap_unit not in UNITS:  # before anything is read
         raise ValueError(f"bootstrap unit must be one of {UNITS}, got {bootstrap_unit!r}")
     run_meta = meta if isinstance(meta, RunMeta) else RunMeta.from_dict(meta or {})
     started = time.perf_counter()
@@ -113,7 +115,7 @@ def evaluate(gt: GroundTruth | Mapping[str, Any] | str | os.PathLike,
                          "evaluator indexes classes by label (0, 1, ...), so its convention needs ids >= 0")
     matches = best_matches(truth, dets, box_convention, progress=progress, float32=authors)
     num_images = int(truth.image_ids.size)
-    groups = _bootstrap_groups(truth, bootstrap_unit) if bootstrap else None
+    groups = bootstrap_groups(truth, bootstrap_unit) if bootstrap else None
     # Row 0: the test set itself; rows 1..: the bootstrap's resampled test sets.
     weights = np.vstack([np.ones((1, num_images), np.int64),
                          resample_weights(num_images, int(bootstrap), bootstrap_seed, groups)])

@@ -60,18 +60,22 @@ def evaluate_folder(gt: str | os.PathLike, models_index: str | os.PathLike, pred
 
     gt: the test set's COCO instances JSON, read once. Each metrics file is written atomically as
     soon as it is scored, with the index entry's meta. scoring: `evaluate`'s ap_convention,
-    bootstrap and bootstrap_seed (one value for every model, so their intervals share the
-    resamples). Returns name -> metrics dict.
+    bootstrap, bootstrap_seed and bootstrap_unit (one value for every model, so their intervals
+    share the resamples). Returns name -> metrics dict.
     Raises FileNotFoundError / ValueError (naming the file and entry) for bad input; nothing is
-    written when the index or the folder is bad.
+    written when the index or the folder is bad, or the ground truth cannot be redrawn as asked.
     """
     from fastsegm.atomic import write_json
-    from fastsegm.evaluation.evaluate import evaluate, resolve_box_convention
+    from fastsegm.evaluation.bootstrap import DEFAULT_RESAMPLES
+    from fastsegm.evaluation.evaluate import bootstrap_groups, evaluate, resolve_box_convention
     from fastsegm.evaluation.ground_truth import load_ground_truth
 
     resolve_box_convention(scoring.get("ap_convention", "devkit"), box_convention)  # fail before reading
     jobs = folder_jobs(models_index, pred_dir, out_dir)
     truth = load_ground_truth(gt)
+    if scoring.get("bootstrap", DEFAULT_RESAMPLES):
+        # A test set that cannot be redrawn as asked is the ground truth's fault, not a model's.
+        bootstrap_groups(truth, scoring.get("bootstrap_unit", "image"))
     results = {}
     for name, meta, pred, out in jobs:
         try:

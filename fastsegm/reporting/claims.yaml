@@ -21,7 +21,7 @@
 #            has no timed point
 #   for_each: repeat the check with {method} replaced by each name.
 #   interval: disjoint (compare / highest / stream checks of mAPs): the check that one mAP is higher (or
-#            lower) than another also needs their bootstrap 95 % intervals over test images not to overlap
+#            lower) than another also needs their bootstrap 95 % intervals over the test set not to overlap
 #            (the higher one's low bound above the other's high bound); without intervals in the files it
 #            is decided on the means alone. Checks that two numbers are close ("within", ">= ... - tol")
 #            keep their tolerance: overlapping intervals cannot show that two mAPs are equal.

@@ -63,7 +63,8 @@ def test_ground_truth_without_videos_cannot_redraw_them():
     with pytest.raises(ValueError, match=r"ground truth: its images name no 'sequence'.*export-gt"):
         evaluate(gt, preds, coco=False, progress=False, bootstrap_unit="sequence")
     # Without resamples there is nothing to redraw, and no reason to fail.
-    assert evaluate(gt, preds, coco=False, progress=False, bootstrap=0, bootstrap_unit="sequence")["bootstrap"] is None
+    unscored = evaluate(gt, preds, coco=False, progress=False, bootstrap=0, bootstrap_unit="sequence")
+    assert unscored["bootstrap"] is None
     with pytest.raises(ValueError, match=r"bootstrap unit must be one of \('image', 'sequence'\), got 'scene'"):
         evaluate(gt, preds, coco=False, progress=False, bootstrap_unit="scene")
 
@@ -93,3 +94,22 @@ def test_cli_redraws_videos(tmp_path):
     assert (stored["unit"], stored["units"], stored["resamples"]) == ("sequence", 2, 50)
     with pytest.raises(SystemExit):
         main([*args, "--bootstrap-unit", "scene"])
+
+
+def test_folder_mode_names_the_ground_truth_before_any_model(tmp_path):
+    from fastsegm.evaluation.folder import evaluate_folder
+
+    gt, preds, _, _ = tied_case(1, gt_counts=(5, 10, 5, 0))
+    (tmp_path / "gt.json").write_text(json.dumps(gt))
+    (tmp_path / "models").mkdir()
+    (tmp_path / "predictions").mkdir()
+    (tmp_path / "models" / "m.pt").write_bytes(b"")
+    (tmp_path / "predictions" / "m.json").write_text(json.dumps(preds))
+    (tmp_path / "models" / "models.json").write_text(json.dumps({
+        "kind": "fastsegm.models_index", "version": 1,
+        "models": [{"name": "m", "file": "m.pt", "model_kind": "kernel_heads", "meta": {}}]}))
+    with pytest.raises(ValueError, match=r"^\S*gt\.json: its images name no 'sequence'"):
+        evaluate_folder(tmp_path / "gt.json", tmp_path / "models" / "models.json", tmp_path / "predictions",
+                        tmp_path / "metrics", coco=False, progress=False, bootstrap=10,
+                        bootstrap_unit="sequence")
+    assert not (tmp_path / "metrics").exists()
